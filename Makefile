@@ -1,0 +1,53 @@
+# floodsph top-level Makefile. `make demo` and `make test` are the quick start (README).
+# Every target works from a clean clone; `make test` installs what the tests need itself.
+
+SHELL := /bin/bash
+CARGO ?= cargo
+VENV := .venv
+PYTHON := $(VENV)/bin/python
+# Pinned so that a clean clone gets the versions the tests were written against.
+PY_PACKAGES := pandas==2.2.3 pyarrow==18.1.0 numpy==2.1.3 trimesh==4.5.3 pycollada==0.8 matplotlib==3.9.2
+# Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp).
+APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils
+
+.PHONY: all build test check demo bench report report-quick preview venv apt-deps clean
+
+all: build
+
+build:
+	$(CARGO) build --release --bins
+
+# A stamp file so the venv is made once; delete .venv to rebuild it.
+$(VENV)/.stamp:
+	python3 -m venv $(VENV)
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check $(PY_PACKAGES)
+	touch $@
+
+venv: $(VENV)/.stamp
+
+apt-deps:
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	fi
+
+# Tests run in release mode: the physics tests need it, and one profile builds once.
+test: venv apt-deps
+	$(CARGO) test --release --all-targets
+
+# What CI would complain about: formatting, lints, then the tests.
+check:
+	$(CARGO) fmt --check
+	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(MAKE) test
+
+demo: build
+	$(MAKE) -f pipelines/city.mk
+
+bench: build
+	$(CARGO) bench
+
+clean:
+	$(CARGO) clean
+	rm -rf out

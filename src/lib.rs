@@ -1,0 +1,18 @@
+//! floodsph: water flooding a city, by Smoothed Particle Hydrodynamics, turned into meshes.
+//!
+//! The library holds all the logic; the four binaries in `src/bin/` are thin shells over it:
+//! `preprocess` (mesh → nearest-face grid), `simulate` (scene → Parquet particle frames),
+//! `reconstruct` (frame → water surface mesh), `export` (meshes → COLLADA).
+//! `../docs/` and the README document formats, scenes and exit codes; `METHOD.md` sections are
+//! cited by each module that implements an equation.
+//!
+//! World convention: right-handed, metres, **Z up** (gravity along −z). Meshes authored Y-up
+//! (the OBJ convention) are rotated on load (`--up-axis y`, the default of `preprocess`).
+
+pub mod atomic_file;
+pub mod cli;
+pub mod collision;
+pub mod geometry;
+pub mod particles;
+pub mod progress;
+pub mod surface_mesh;

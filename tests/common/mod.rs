@@ -1,0 +1,140 @@
+//! The integration-test harness: runs the real binaries in a temporary directory, as a user would.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+/// The repository root (for bundled scenes and `tests/data`).
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A file under `tests/data/`.
+pub fn data(name: &str) -> PathBuf {
+    repo().join("tests").join("data").join(name)
+}
+
+/// The test venv's Python (made by `make venv`, which `make test` runs first).
+pub fn python() -> PathBuf {
+    let python = repo().join(".venv").join("bin").join("python");
+    assert!(
+        python.exists(),
+        "{} is missing: run `make test` (or `make venv`) to create the test venv",
+        python.display()
+    );
+    python
+}
+
+/// What a finished command printed and how it exited.
+pub struct Run {
+    pub output: Output,
+}
+
+impl Run {
+    pub fn code(&self) -> i32 {
+        self.output.status.code().unwrap_or(-1)
+    }
+    pub fn stdout(&self) -> String {
+        String::from_utf8_lossy(&self.output.stdout).into_owned()
+    }
+    pub fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.output.stderr).into_owned()
+    }
+    /// Asserts success and returns stdout.
+    pub fn ok(&self) -> String {
+        assert_eq!(
+            self.code(),
+            0,
+            "command failed\nstdout:\n{}\nstderr:\n{}",
+            self.stdout(),
+            self.stderr()
+        );
+        self.stdout()
+    }
+    /// Asserts exit code 2 with a one-line `error:` message containing every `needle`.
+    pub fn bad_input(&self, needles: &[&str]) -> String {
+        let stderr = self.stderr();
+        assert_eq!(self.code(), 2, "expected exit 2, stderr:\n{stderr}");
+        let line = stderr
+            .lines()
+            .find(|l| l.starts_with("error: "))
+            .unwrap_or_else(|| panic!("no `error:` line in stderr:\n{stderr}"));
+        for needle in needles {
+            assert!(line.contains(needle), "`{needle}` not in `{line}`");
+        }
+        line.to_string()
+    }
+}
+
+/// A temporary working directory in which binaries are run.
+pub struct Sandbox {
+    pub dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    pub fn new() -> Self {
+        Sandbox {
+            dir: tempfile::tempdir().expect("temporary directory"),
+        }
+    }
+
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    pub fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
+        let path = self.path(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).unwrap();
+        }
+        std::fs::write(&path, contents).unwrap();
+        path
+    }
+
+    /// The names of the files in the sandbox (to prove no partial output was left).
+    pub fn files(&self) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(self.dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// A command for one of the crate's binaries, run inside the sandbox.
+    pub fn bin(&self, exe: &str) -> Command {
+        let mut command = Command::new(exe);
+        command.current_dir(self.dir.path());
+        command.stdin(Stdio::null());
+        command
+    }
+
+    /// Runs a binary with arguments and optional stdin.
+    pub fn run(&self, exe: &str, args: &[&str], stdin: Option<&[u8]>) -> Run {
+        let mut command = self.bin(exe);
+        command.args(args);
+        run_command(command, stdin)
+    }
+}
+
+/// Runs a command to completion, feeding `stdin` if given.
+pub fn run_command(mut command: Command, stdin: Option<&[u8]>) -> Run {
+    use std::io::Write;
+    command.stdout(Stdio::piped()).stderr(Stdio::piped());
+    if stdin.is_some() {
+        command.stdin(Stdio::piped());
+    }
+    let mut child = command.spawn().expect("spawning binary");
+    if let Some(input) = stdin {
+        let mut pipe = child.stdin.take().unwrap();
+        pipe.write_all(input).unwrap();
+    }
+    Run {
+        output: child.wait_with_output().expect("waiting for binary"),
+    }
+}
+
+/// Compares two files byte for byte.
+pub fn same_bytes(a: &Path, b: &Path) -> bool {
+    std::fs::read(a).unwrap() == std::fs::read(b).unwrap()
+}
