@@ -12,7 +12,9 @@
 pub mod atomic_file;
 pub mod cli;
 pub mod collision;
+pub mod distance_grid;
 pub mod geometry;
+pub mod mesh;
 pub mod particles;
 pub mod progress;
 pub mod surface_mesh;

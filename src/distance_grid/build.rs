@@ -1,0 +1,405 @@
+//! Building the nearest-face grid, in parallel, touching only each face's neighbourhood.
+//!
+//! The rule (proof in docs/formats.md, "Why the candidates are exact"): for a cell with centre
+//! `c`, half-diagonal `r = (√3/2)·s` and `d_c = min_f dist(c, f)`, the candidates are
+//! `{f : dist(c, f) ≤ d_c + 2r}`, and the cell is stored iff `d_c ≤ band + r`. Every candidate
+//! of a stored cell is therefore within `R = band + 3r` of its centre, so only (cell, face)
+//! pairs closer than `R` are ever evaluated:
+//!
+//! 1. per face (parallel): the bricks (8³ cells) whose cell centres can lie within `R` of it;
+//! 2. the (brick, face) pairs, sorted: each brick's face list;
+//! 3. per brick (parallel, results collected in brick order): for each of its faces, the
+//!    cells of the brick within `R` of the face (distance evaluated exactly), then per cell
+//!    `d_c`, the storage test and the candidate list (faces ascending);
+//! 4. concatenation into the CSR table.
+//!
+//! Every float is computed by one thread in a fixed order: the result is byte-identical at
+//! any thread count. A slack of `ε = 1e-6·s` (plus rounding of the coordinates' magnitude) is
+//! added to every threshold: it only adds candidates, so the rounded distances of the query
+//! still find the face a brute-force search finds.
+
+use super::{brick_dims, DistanceGrid, GridError, GridParams, Pseudonormals, BRICK, BRICK_CELLS};
+use crate::geometry::{distance_squared_to_triangle, Aabb, FaceId, Vec3};
+use crate::mesh::TriMesh;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Limits and reporting of a build.
+pub struct BuildOptions<'a> {
+    /// Refuse a grid whose structure would exceed this many bytes.
+    pub max_memory: u64,
+    /// Called with (work done, total work) as bricks complete, from any thread.
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl Default for BuildOptions<'_> {
+    fn default() -> Self {
+        BuildOptions {
+            max_memory: 4 << 30,
+            progress: None,
+        }
+    }
+}
+
+/// What the build did, for its summary line.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct BuildStats {
+    /// (brick, face) pairs examined.
+    pub brick_face_pairs: u64,
+    /// Bricks touched by some face (stored or not).
+    pub bricks_touched: u64,
+    /// Exact point–triangle distances evaluated.
+    pub distance_evaluations: u64,
+}
+
+/// Builds the grid (see the module doc).
+pub fn build(
+    mesh: TriMesh,
+    params: &GridParams,
+    options: &BuildOptions,
+) -> Result<(DistanceGrid, BuildStats), GridError> {
+    params.validate()?;
+    let bounds = mesh
+        .bounds()
+        .ok_or_else(|| GridError::Params("the mesh has no triangles".into()))?;
+    let s = params.cell_size;
+    let r = params.half_diagonal();
+    let magnitude = bounds.min.abs().max().max(bounds.max.abs().max()) + params.band;
+    let eps = 1e-6 * s + 1e-12 * magnitude;
+    let reach = params.band + 3.0 * r + 2.0 * eps;
+
+    // Grid over the bounds grown by the band; a point exactly on the far face is inside.
+    let grown = bounds.expanded(params.band);
+    let origin = grown.min;
+    let mut dims = [0u32; 3];
+    for k in 0..3 {
+        let n = ((grown.max[k] - origin[k]) / s).floor() + 1.0;
+        if n >= u32::MAX as f64 {
+            return Err(GridError::Params(format!(
+                "cell size {s} m is too small for a {:.1} m wide mesh (more than 2^32 cells along an axis)",
+                grown.max[k] - grown.min[k]
+            )));
+        }
+        dims[k] = n as u32;
+    }
+    let nb = brick_dims(dims);
+    let base_bytes = mesh.vertices.len() as u64 * 48 + mesh.triangles.len() as u64 * 108;
+    let too_large = |needed: u64, exact: bool| GridError::TooLarge {
+        needed,
+        limit: options.max_memory,
+        exact,
+    };
+    if base_bytes > options.max_memory {
+        return Err(too_large(base_bytes, true));
+    }
+
+    let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
+        .map(|f| mesh.triangle(FaceId(f as u32)))
+        .collect();
+    let boxes: Vec<Aabb> = corners.iter().map(|t| Aabb::around(t).unwrap()).collect();
+    let geometry = Geometry {
+        origin,
+        s,
+        dims,
+        nb,
+    };
+
+    // 1. Bricks near each face: counted first, so that their list is refused before allocating.
+    let pair_count: u64 = (0..corners.len())
+        .into_par_iter()
+        .map(|f| {
+            let mut n = 0u64;
+            geometry.bricks_near(&corners[f], &boxes[f], reach, |_| n += 1);
+            n
+        })
+        .sum();
+    let pairs_bytes = pair_count * 16;
+    if base_bytes + pairs_bytes > options.max_memory {
+        return Err(too_large(base_bytes + pairs_bytes, false));
+    }
+    let mut pairs: Vec<(u64, u32)> = (0..corners.len())
+        .into_par_iter()
+        .flat_map_iter(|f| {
+            let mut keys = Vec::new();
+            geometry.bricks_near(&corners[f], &boxes[f], reach, |key| {
+                keys.push((key, f as u32))
+            });
+            keys
+        })
+        .collect();
+    // Pairs are unique, so the unstable sort is deterministic.
+    pairs.par_sort_unstable();
+
+    // 2. Each brick's face list is a run of `pairs`.
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    let mut start = 0;
+    while start < pairs.len() {
+        let key = pairs[start].0;
+        let mut end = start + 1;
+        while end < pairs.len() && pairs[end].0 == key {
+            end += 1;
+        }
+        runs.push((start, end));
+        start = end;
+    }
+
+    // Before any cell is computed: the table of the touched bricks (an upper bound of the stored
+    // ones) plus one candidate per cell of the band volume (a lower bound of the candidates).
+    let area = mesh.area();
+    let band_cells = (area * 2.0 * (params.band + r) / (s * s * s)).ceil() as u64;
+    let table_bytes = runs.len() as u64 * (8 + 4 * BRICK_CELLS as u64);
+    let cells_estimate = band_cells.min(runs.len() as u64 * BRICK_CELLS as u64);
+    let estimate = base_bytes + table_bytes + 4 * cells_estimate;
+    if estimate > options.max_memory {
+        return Err(too_large(estimate, false));
+    }
+
+    // 3. Per brick, with the candidates' bytes counted as they are produced: the build stops
+    // as soon as the running total passes the limit, and reports the extrapolated total.
+    let thresholds = Thresholds {
+        reach2: reach * reach,
+        store2: (params.band + r + eps).powi(2),
+        widen: 2.0 * r + eps,
+    };
+    let produced = AtomicU64::new(base_bytes + table_bytes);
+    let done = AtomicU64::new(0);
+    let evaluations = AtomicU64::new(0);
+    let over = AtomicBool::new(false);
+    let total_runs = runs.len() as u64;
+    let results: Vec<Option<BrickCells>> = runs
+        .par_iter()
+        .map_init(Scratch::default, |scratch, &(start, end)| {
+            if over.load(Ordering::Relaxed) {
+                return None;
+            }
+            let key = pairs[start].0;
+            let faces = pairs[start..end].iter().map(|&(_, f)| f);
+            let (cells, evaluated) =
+                geometry.brick_cells(key, faces, &corners, &boxes, &thresholds, scratch);
+            evaluations.fetch_add(evaluated, Ordering::Relaxed);
+            let bytes = cells.as_ref().map_or(0, |c| c.faces.len() as u64 * 4);
+            let total = produced.fetch_add(bytes, Ordering::Relaxed) + bytes;
+            if total > options.max_memory {
+                over.store(true, Ordering::Relaxed);
+            }
+            let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(progress) = options.progress {
+                if finished % 256 == 0 || finished == total_runs {
+                    progress(finished, total_runs);
+                }
+            }
+            cells
+        })
+        .collect();
+    if over.load(Ordering::Relaxed) {
+        let finished = done.load(Ordering::Relaxed).max(1);
+        let so_far = produced.load(Ordering::Relaxed) - base_bytes - table_bytes;
+        let extrapolated = base_bytes + table_bytes + so_far / finished * total_runs;
+        return Err(too_large(extrapolated.max(options.max_memory + 1), false));
+    }
+    let stats = BuildStats {
+        brick_face_pairs: pairs.len() as u64,
+        bricks_touched: runs.len() as u64,
+        distance_evaluations: evaluations.load(Ordering::Relaxed),
+    };
+    drop(pairs);
+
+    // 4. Concatenation, in brick order.
+    let stored = results.iter().filter(|r| r.is_some()).count();
+    let total_candidates: usize = results.iter().flatten().map(|c| c.faces.len()).sum();
+    if total_candidates > u32::MAX as usize {
+        return Err(too_large(total_candidates as u64 * 4, true));
+    }
+    let mut brick_keys = Vec::with_capacity(stored);
+    let mut cell_start = Vec::with_capacity(stored * BRICK_CELLS + 1);
+    let mut candidates = Vec::with_capacity(total_candidates);
+    for cells in results.into_iter().flatten() {
+        brick_keys.push(cells.key);
+        let base = candidates.len() as u32;
+        cell_start.extend(cells.starts.iter().map(|&o| base + o));
+        candidates.extend_from_slice(&cells.faces);
+    }
+    cell_start.push(candidates.len() as u32);
+    let normals = Pseudonormals::of(&mesh);
+    let grid = DistanceGrid {
+        params: *params,
+        origin,
+        dims,
+        mesh_hash: mesh.hash(),
+        mesh,
+        normals,
+        brick_keys,
+        cell_start,
+        candidates,
+    };
+    Ok((grid, stats))
+}
+
+struct Geometry {
+    origin: Vec3,
+    s: f64,
+    dims: [u32; 3],
+    nb: [u64; 3],
+}
+
+struct Thresholds {
+    /// Squared reach `R²`: pairs farther apart are never candidates.
+    reach2: f64,
+    /// Squared storage threshold `(band + r + ε)²`.
+    store2: f64,
+    /// `2r + ε`: candidates are within `d_c + widen`.
+    widen: f64,
+}
+
+/// One brick's cells: offsets (relative to its first candidate) and candidates.
+struct BrickCells {
+    key: u64,
+    starts: Vec<u32>,
+    faces: Vec<u32>,
+}
+
+/// Per-thread buffers reused across bricks.
+#[derive(Default)]
+struct Scratch {
+    /// (local cell, face, squared distance) within reach, in face order.
+    pairs: Vec<(u16, u32, f64)>,
+    sorted: Vec<(u32, f64)>,
+    counts: Vec<u32>,
+    nearest2: Vec<f64>,
+}
+
+impl Geometry {
+    /// Cell index range `[lo, hi]` along axis `k` of centres within `[min, max]`, clamped to
+    /// `[first, last]`; conservative by one cell (the exact test filters).
+    fn centre_range(&self, k: usize, min: f64, max: f64, first: i64, last: i64) -> (i64, i64) {
+        let lo = ((min - self.origin[k]) / self.s - 0.5).floor() as i64;
+        let hi = ((max - self.origin[k]) / self.s - 0.5).ceil() as i64;
+        (lo.max(first), hi.min(last))
+    }
+
+    /// Calls `emit` with the key of every brick with a cell centre possibly within `reach` of the
+    /// triangle.
+    fn bricks_near(&self, t: &[Vec3; 3], aabb: &Aabb, reach: f64, mut emit: impl FnMut(u64)) {
+        let grown = aabb.expanded(reach);
+        let b = BRICK as f64;
+        let mut range = [(0i64, 0i64); 3];
+        for (k, range) in range.iter_mut().enumerate() {
+            let last = self.dims[k] as i64 - 1;
+            let (lo, hi) = self.centre_range(k, grown.min[k], grown.max[k], 0, last);
+            *range = (lo / BRICK as i64, hi / BRICK as i64);
+        }
+        // Centres of a brick's cells lie in a box of edge 7s: half-diagonal (√3/2)·7s.
+        let half = 0.5 * 3f64.sqrt() * (b - 1.0) * self.s;
+        let limit2 = (reach + half).powi(2);
+        for bz in range[2].0..=range[2].1 {
+            for by in range[1].0..=range[1].1 {
+                for bx in range[0].0..=range[0].1 {
+                    let centre = self.origin
+                        + Vec3::new(bx as f64 + 0.5, by as f64 + 0.5, bz as f64 + 0.5)
+                            * (b * self.s);
+                    if aabb.distance_squared(&centre) <= limit2
+                        && distance_squared_to_triangle(&centre, t) <= limit2
+                    {
+                        emit((bz as u64 * self.nb[1] + by as u64) * self.nb[0] + bx as u64);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The stored cells of one brick from its face list (ascending); `None` if none is stored.
+    /// Also returns the number of exact distances evaluated.
+    fn brick_cells(
+        &self,
+        key: u64,
+        faces: impl Iterator<Item = u32>,
+        corners: &[[Vec3; 3]],
+        boxes: &[Aabb],
+        th: &Thresholds,
+        scratch: &mut Scratch,
+    ) -> (Option<BrickCells>, u64) {
+        let bx = key % self.nb[0];
+        let by = (key / self.nb[0]) % self.nb[1];
+        let bz = key / (self.nb[0] * self.nb[1]);
+        let first = [bx, by, bz].map(|b| (b * BRICK as u64) as i64);
+        let last: [i64; 3] =
+            std::array::from_fn(|k| (first[k] + BRICK as i64 - 1).min(self.dims[k] as i64 - 1));
+        let reach = th.reach2.sqrt();
+        scratch.pairs.clear();
+        scratch.nearest2.clear();
+        scratch.nearest2.resize(BRICK_CELLS, f64::INFINITY);
+        let mut evaluated = 0u64;
+        for f in faces {
+            let aabb = &boxes[f as usize];
+            let t = &corners[f as usize];
+            let grown = aabb.expanded(reach);
+            let r: [(i64, i64); 3] = std::array::from_fn(|k| {
+                self.centre_range(k, grown.min[k], grown.max[k], first[k], last[k])
+            });
+            for z in r[2].0..=r[2].1 {
+                for y in r[1].0..=r[1].1 {
+                    for x in r[0].0..=r[0].1 {
+                        let c = self.origin
+                            + Vec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5) * self.s;
+                        if aabb.distance_squared(&c) > th.reach2 {
+                            continue;
+                        }
+                        evaluated += 1;
+                        let d2 = distance_squared_to_triangle(&c, t);
+                        if d2 > th.reach2 {
+                            continue;
+                        }
+                        let local = (((z - first[2]) as usize * BRICK + (y - first[1]) as usize)
+                            * BRICK
+                            + (x - first[0]) as usize) as u16;
+                        let nearest = &mut scratch.nearest2[local as usize];
+                        *nearest = nearest.min(d2);
+                        scratch.pairs.push((local, f, d2));
+                    }
+                }
+            }
+        }
+        if !scratch.nearest2.iter().any(|&d2| d2 <= th.store2) {
+            return (None, evaluated);
+        }
+        // Counting sort by cell, stable: faces stay ascending within a cell.
+        scratch.counts.clear();
+        scratch.counts.resize(BRICK_CELLS + 1, 0);
+        for &(local, _, _) in &scratch.pairs {
+            scratch.counts[local as usize + 1] += 1;
+        }
+        for k in 0..BRICK_CELLS {
+            scratch.counts[k + 1] += scratch.counts[k];
+        }
+        scratch.sorted.clear();
+        scratch.sorted.resize(scratch.pairs.len(), (0, 0.0));
+        {
+            let mut next = scratch.counts.clone();
+            for &(local, f, d2) in &scratch.pairs {
+                scratch.sorted[next[local as usize] as usize] = (f, d2);
+                next[local as usize] += 1;
+            }
+        }
+        let mut starts = Vec::with_capacity(BRICK_CELLS);
+        let mut out = Vec::new();
+        for k in 0..BRICK_CELLS {
+            starts.push(out.len() as u32);
+            let nearest2 = scratch.nearest2[k];
+            if nearest2 > th.store2 {
+                continue;
+            }
+            let limit = nearest2.sqrt() + th.widen;
+            let limit2 = limit * limit;
+            let cell = &scratch.sorted[scratch.counts[k] as usize..scratch.counts[k + 1] as usize];
+            out.extend(cell.iter().filter(|c| c.1 <= limit2).map(|c| c.0));
+        }
+        (
+            Some(BrickCells {
+                key,
+                starts,
+                faces: out,
+            }),
+            evaluated,
+        )
+    }
+}

@@ -1,0 +1,349 @@
+//! The grid file: a self-contained little-endian binary (docs/formats.md, "Nearest-face grid").
+//!
+//! Why it exists: the grid is the expensive precomputation users cache between runs; `probe`,
+//! `simulate` and `reconstruct` answer queries from the file alone (it holds the triangles and
+//! their pseudonormals). A blake3 checksum over everything after it catches truncation and
+//! corruption; the mesh and parameter hashes let a later stage refuse a stale grid.
+//!
+//! Writing streams the body twice (once into the hasher, once into the file) rather than
+//! holding a second copy; loading reads the whole file and bulk-converts each array.
+
+use super::{DistanceGrid, GridError, GridParams, Pseudonormals, BRICK, BRICK_CELLS};
+use crate::atomic_file::write_atomically;
+use crate::geometry::Vec3;
+use crate::mesh::{hash_parts, TriMesh};
+use std::io::{self, Write};
+use std::path::Path;
+
+/// First 8 bytes of a grid file.
+pub const MAGIC: [u8; 8] = *b"FSPHGRID";
+/// The format version this build reads and writes.
+pub const VERSION: u32 = 1;
+/// Bytes before the payload arrays.
+pub const HEADER_LEN: usize = 208;
+/// Offset of the first byte covered by the checksum.
+const CHECKED_FROM: usize = 48;
+
+impl DistanceGrid {
+    /// Writes the grid to `path` atomically (temp file + rename).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), GridError> {
+        let path = path.as_ref();
+        let io_error = |source| GridError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut hasher = blake3::Hasher::new();
+        self.write_checked(&mut hasher).map_err(io_error)?;
+        let checksum = hasher.finalize();
+        write_atomically(path, |file| {
+            file.write_all(&MAGIC)?;
+            file.write_all(&VERSION.to_le_bytes())?;
+            file.write_all(&(HEADER_LEN as u32).to_le_bytes())?;
+            file.write_all(checksum.as_bytes())?;
+            self.write_checked(file)
+        })
+        .map_err(io_error)
+    }
+
+    fn payload_len(&self) -> u64 {
+        payload_len(&Counts {
+            vertices: self.mesh.vertices.len() as u64,
+            faces: self.mesh.triangles.len() as u64,
+            bricks: self.brick_keys.len() as u64,
+            candidates: self.candidates.len() as u64,
+        })
+    }
+
+    /// Everything from byte 48 on: the rest of the header, then the arrays.
+    fn write_checked(&self, w: &mut impl Write) -> io::Result<()> {
+        let mut header = Vec::with_capacity(HEADER_LEN - CHECKED_FROM);
+        header.extend_from_slice(&self.payload_len().to_le_bytes());
+        header.extend_from_slice(&self.mesh_hash);
+        header.extend_from_slice(&self.params.hash());
+        header.extend_from_slice(&self.params.cell_size.to_le_bytes());
+        header.extend_from_slice(&self.params.band.to_le_bytes());
+        for k in 0..3 {
+            header.extend_from_slice(&self.origin[k].to_le_bytes());
+        }
+        for k in 0..3 {
+            header.extend_from_slice(&self.dims[k].to_le_bytes());
+        }
+        header.extend_from_slice(&(BRICK as u32).to_le_bytes());
+        for n in [
+            self.mesh.vertices.len(),
+            self.mesh.triangles.len(),
+            self.brick_keys.len(),
+            self.candidates.len(),
+        ] {
+            header.extend_from_slice(&(n as u64).to_le_bytes());
+        }
+        debug_assert_eq!(header.len(), HEADER_LEN - CHECKED_FROM);
+        w.write_all(&header)?;
+        let mut buffer = Vec::with_capacity(1 << 16);
+        write_f64s(w, &mut buffer, vec3s(&self.mesh.vertices))?;
+        write_u32s(
+            w,
+            &mut buffer,
+            self.mesh.triangles.iter().flatten().copied(),
+        )?;
+        write_f64s(w, &mut buffer, vec3s(&self.normals.face))?;
+        write_f64s(w, &mut buffer, vec3s(self.normals.edge.iter().flatten()))?;
+        write_f64s(w, &mut buffer, vec3s(&self.normals.vertex))?;
+        write_chunked(
+            w,
+            &mut buffer,
+            self.brick_keys.iter().map(|k| k.to_le_bytes()),
+        )?;
+        write_u32s(w, &mut buffer, self.cell_start.iter().copied())?;
+        write_u32s(w, &mut buffer, self.candidates.iter().copied())?;
+        Ok(())
+    }
+
+    /// Reads a grid file, refusing a truncated, corrupted, foreign or other-version one.
+    pub fn load(path: impl AsRef<Path>) -> Result<DistanceGrid, GridError> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|source| GridError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes).map_err(|what| GridError::Format {
+            path: path.to_path_buf(),
+            what,
+        })
+    }
+
+    /// Parses the bytes of a grid file; the error says what is wrong with them.
+    pub fn from_bytes(bytes: &[u8]) -> Result<DistanceGrid, String> {
+        if bytes.len() < 12 || bytes[..8] != MAGIC {
+            if bytes.len() < 8 && MAGIC.starts_with(bytes) {
+                return Err(truncated(HEADER_LEN as u64, bytes.len()));
+            }
+            if bytes.len() >= 8 && bytes[..8] == MAGIC {
+                return Err(truncated(HEADER_LEN as u64, bytes.len()));
+            }
+            return Err("not a floodsph grid file (bad magic number)".into());
+        }
+        let mut header = Reader { bytes, at: 8 };
+        let version = header.u32();
+        if version != VERSION {
+            return Err(format!(
+                "grid format version {VERSION} expected, found {version}"
+            ));
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(truncated(HEADER_LEN as u64, bytes.len()));
+        }
+        let header_len = header.u32() as usize;
+        if header_len != HEADER_LEN {
+            return Err(format!(
+                "corrupted header (header length {header_len}, expected {HEADER_LEN})"
+            ));
+        }
+        let checksum: [u8; 32] = header.array();
+        let stated_payload = header.u64();
+        let mesh_hash: [u8; 32] = header.array();
+        let params_hash: [u8; 32] = header.array();
+        let params = GridParams {
+            cell_size: header.f64(),
+            band: header.f64(),
+        };
+        let origin = Vec3::new(header.f64(), header.f64(), header.f64());
+        let dims = [header.u32(), header.u32(), header.u32()];
+        let brick = header.u32();
+        let counts = Counts {
+            vertices: header.u64(),
+            faces: header.u64(),
+            bricks: header.u64(),
+            candidates: header.u64(),
+        };
+        debug_assert_eq!(header.at, HEADER_LEN);
+        let expected = HEADER_LEN as u64 + stated_payload;
+        if (bytes.len() as u64) < expected {
+            return Err(truncated(expected, bytes.len()));
+        }
+        if blake3::hash(&bytes[CHECKED_FROM..]).as_bytes() != &checksum {
+            return Err(if bytes.len() as u64 > expected {
+                format!(
+                    "{} bytes of trailing garbage after the grid",
+                    bytes.len() as u64 - expected
+                )
+            } else {
+                "corrupted (checksum mismatch)".into()
+            });
+        }
+        // From here on the bytes are what `save` wrote, unless crafted: the checks below keep
+        // a crafted file from making a query index out of bounds.
+        let corrupt = |what: &str| Err(format!("inconsistent grid file ({what})"));
+        if brick as usize != BRICK || payload_len(&counts) != stated_payload {
+            return corrupt("array sizes");
+        }
+        if params.validate().is_err() || params.hash() != params_hash {
+            return corrupt("grid parameters");
+        }
+        if !origin.iter().all(|x| x.is_finite()) {
+            return corrupt("origin");
+        }
+        let mut data = Reader {
+            bytes,
+            at: HEADER_LEN,
+        };
+        let (nv, nf, nb, nc) = (
+            counts.vertices as usize,
+            counts.faces as usize,
+            counts.bricks as usize,
+            counts.candidates as usize,
+        );
+        let vertices = data.vec3s(nv);
+        let flat = data.u32s(3 * nf);
+        let triangles: Vec<[u32; 3]> = flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let face = data.vec3s(nf);
+        let edge_flat = data.vec3s(3 * nf);
+        let edge: Vec<[Vec3; 3]> = edge_flat
+            .chunks_exact(3)
+            .map(|e| [e[0], e[1], e[2]])
+            .collect();
+        let vertex = data.vec3s(nv);
+        let brick_keys: Vec<u64> = data
+            .take(8 * nb)
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let cell_start = data.u32s(nb * BRICK_CELLS + 1);
+        let candidates = data.u32s(nc);
+        if flat.iter().any(|&i| i as usize >= nv) {
+            return corrupt("triangle index");
+        }
+        if hash_parts(&vertices, &triangles) != mesh_hash {
+            return corrupt("mesh hash");
+        }
+        let total_bricks = super::brick_dims(dims).iter().product::<u64>();
+        if brick_keys.windows(2).any(|w| w[0] >= w[1])
+            || brick_keys.last().is_some_and(|&k| k >= total_bricks)
+        {
+            return corrupt("brick keys");
+        }
+        if cell_start.first() != Some(&0)
+            || cell_start.windows(2).any(|w| w[0] > w[1])
+            || cell_start.last().map(|&n| n as usize) != Some(nc)
+        {
+            return corrupt("cell offsets");
+        }
+        if candidates.iter().any(|&f| f as usize >= nf) {
+            return corrupt("candidate face");
+        }
+        Ok(DistanceGrid {
+            params,
+            origin,
+            dims,
+            mesh: TriMesh {
+                vertices,
+                triangles,
+            },
+            mesh_hash,
+            normals: Pseudonormals { face, edge, vertex },
+            brick_keys,
+            cell_start,
+            candidates,
+        })
+    }
+}
+
+fn truncated(expected: u64, found: usize) -> String {
+    format!("truncated grid file ({found} bytes, expected {expected})")
+}
+
+struct Counts {
+    vertices: u64,
+    faces: u64,
+    bricks: u64,
+    candidates: u64,
+}
+
+/// Bytes of the arrays after the header.
+fn payload_len(c: &Counts) -> u64 {
+    c.vertices * 24
+        + c.faces * 12
+        + c.faces * 24
+        + c.faces * 72
+        + c.vertices * 24
+        + c.bricks * 8
+        + (c.bricks * BRICK_CELLS as u64 + 1) * 4
+        + c.candidates * 4
+}
+
+fn vec3s<'a, I: IntoIterator<Item = &'a Vec3>>(v: I) -> impl Iterator<Item = f64> + use<'a, I> {
+    v.into_iter().flat_map(|p| [p.x, p.y, p.z])
+}
+
+fn write_chunked<const N: usize>(
+    w: &mut impl Write,
+    buffer: &mut Vec<u8>,
+    items: impl Iterator<Item = [u8; N]>,
+) -> io::Result<()> {
+    buffer.clear();
+    for item in items {
+        buffer.extend_from_slice(&item);
+        if buffer.len() >= 1 << 16 {
+            w.write_all(buffer)?;
+            buffer.clear();
+        }
+    }
+    w.write_all(buffer)
+}
+
+fn write_f64s(
+    w: &mut impl Write,
+    buffer: &mut Vec<u8>,
+    items: impl Iterator<Item = f64>,
+) -> io::Result<()> {
+    write_chunked(w, buffer, items.map(f64::to_le_bytes))
+}
+
+fn write_u32s(
+    w: &mut impl Write,
+    buffer: &mut Vec<u8>,
+    items: impl Iterator<Item = u32>,
+) -> io::Result<()> {
+    write_chunked(w, buffer, items.map(u32::to_le_bytes))
+}
+
+/// Sequential little-endian reads; lengths are checked by the caller (payload_len) first.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> &'a [u8] {
+        let slice = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        slice
+    }
+    fn array<const N: usize>(&mut self) -> [u8; N] {
+        self.take(N).try_into().unwrap()
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.array())
+    }
+    fn u64(&mut self) -> u64 {
+        u64::from_le_bytes(self.array())
+    }
+    fn f64(&mut self) -> f64 {
+        f64::from_le_bytes(self.array())
+    }
+    fn u32s(&mut self, n: usize) -> Vec<u32> {
+        self.take(4 * n)
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    }
+    fn vec3s(&mut self, n: usize) -> Vec<Vec3> {
+        self.take(24 * n)
+            .chunks_exact(24)
+            .map(|c| {
+                let x = |i: usize| f64::from_le_bytes(c[8 * i..8 * i + 8].try_into().unwrap());
+                Vec3::new(x(0), x(1), x(2))
+            })
+            .collect()
+    }
+}

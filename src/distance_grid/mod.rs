@@ -1,0 +1,356 @@
+//! The nearest-face grid (METHOD.md 3, "distance method", and 4, surface fitting): for any point
+//! within `band` of the model, the exact distance, signed distance, closest point, nearest face
+//! and outward pseudonormal; `None` farther away (the paper's NULL cell: no collision possible).
+//!
+//! Why it exists: the collision pass and the surface fitting ask "where is the model from here"
+//! for every particle or vertex, every step. The paper stores a pointer to the nearest face per
+//! cell; a single pointer is only exact at the cell centre. This grid stores, per cell, the
+//! short list of faces that can be nearest to *some* point of the cell (the rule and its proof
+//! are in `docs/formats.md`), and the query evaluates those exactly: no interpolation, the same
+//! answer as a brute-force search over all faces, bit for bit.
+//!
+//! Storage is sparse (memory grows with the band around the surface, not the bounding volume):
+//! the grid is cut into bricks of 8³ cells; only bricks holding a non-empty cell are stored,
+//! as sorted brick keys (binary search) with a dense per-brick table of offsets into one array
+//! of candidate faces (CSR). Build: [`build`]; file format: [`file`].
+//!
+//! It does not handle moving geometry, and does not answer beyond the band.
+
+pub mod build;
+pub mod file;
+pub mod normals;
+
+pub use build::{BuildOptions, BuildStats};
+pub use normals::Pseudonormals;
+
+use crate::cli::{Classify, ExitKind};
+use crate::geometry::{
+    closest_point_on_triangle, FaceId, SurfaceField, SurfaceQuery, TriangleFeature, Vec3,
+};
+use crate::mesh::TriMesh;
+use std::path::PathBuf;
+
+/// Cells per brick along each axis (a format constant).
+pub const BRICK: usize = 8;
+/// Cells per brick.
+pub const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
+
+/// What a grid is built for: the two numbers that, with the mesh, determine it.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct GridParams {
+    /// Edge of a cubic cell, m.
+    pub cell_size: f64,
+    /// Queries answer for points within this distance of the surface, m (the collision
+    /// distance `d` and fitting distance `d_s` of METHOD.md; both are `h` in the paper).
+    pub band: f64,
+}
+
+impl GridParams {
+    /// The defaults for an SPH support radius `h`: band `h` (METHOD.md: `d = d_s = h`) and
+    /// cell size `h / 2` (see docs/formats.md: halving the cell keeps the candidate lists
+    /// short at 8× the cells; `h` itself makes the lists on curved or detailed surfaces long).
+    pub fn for_support_radius(support_radius: f64) -> GridParams {
+        GridParams {
+            cell_size: support_radius / 2.0,
+            band: support_radius,
+        }
+    }
+
+    /// Checks both are positive and finite.
+    pub fn validate(&self) -> Result<(), GridError> {
+        for (field, value) in [("cell size", self.cell_size), ("band", self.band)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(GridError::Params(format!(
+                    "{field} {value} m: expected a positive finite number of metres"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// blake3 of a tag and both values (f64, little-endian): stored in the grid file.
+    pub fn hash(&self) -> [u8; 32] {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(b"floodsph grid params");
+        hasher.update(&self.cell_size.to_le_bytes());
+        hasher.update(&self.band.to_le_bytes());
+        *hasher.finalize().as_bytes()
+    }
+
+    /// Half the diagonal of a cell, m.
+    pub fn half_diagonal(&self) -> f64 {
+        0.5 * 3f64.sqrt() * self.cell_size
+    }
+}
+
+/// Why a grid could not be built, read or used.
+#[derive(Debug, thiserror::Error)]
+pub enum GridError {
+    #[error("{0}")]
+    Params(String),
+    #[error("the grid would need {}{}, over --max-memory {}; use a larger --cell-size, a narrower --band, or raise --max-memory", if *.exact { "" } else { "about " }, format_bytes(*.needed), format_bytes(*.limit))]
+    TooLarge {
+        needed: u64,
+        limit: u64,
+        exact: bool,
+    },
+    #[error("{}: cannot read", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: cannot write", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {what}; rebuild it with `preprocess MESH -o {}`", path.display(), path.display())]
+    Format { path: PathBuf, what: String },
+    #[error("{what}; rebuild it with `preprocess MESH -o GRID`")]
+    Stale { what: String },
+}
+
+impl Classify for GridError {
+    fn exit_kind(&self) -> ExitKind {
+        match self {
+            GridError::Write { .. } => ExitKind::Runtime,
+            GridError::Read { source, .. } => source.exit_kind(),
+            _ => ExitKind::BadInput,
+        }
+    }
+}
+
+/// `1.5 GiB`, `12.0 MiB`, `800 B`.
+pub fn format_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if bytes < 1024 {
+        return format!("{bytes} B");
+    }
+    let mut value = bytes as f64 / 1024.0;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    format!("{value:.1} {}", UNITS[unit])
+}
+
+/// Counts over the stored cells.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct CellStats {
+    /// Non-empty cells.
+    pub cells: u64,
+    /// Stored bricks (of [`BRICK_CELLS`] cells each).
+    pub bricks: u64,
+    /// Candidate faces over all cells.
+    pub candidates: u64,
+    /// Most candidates of one cell.
+    pub max_candidates: u32,
+}
+
+impl CellStats {
+    pub fn mean_candidates(&self) -> f64 {
+        self.candidates as f64 / self.cells.max(1) as f64
+    }
+}
+
+/// The grid: the mesh it answers for, its pseudonormals, and the sparse cell table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DistanceGrid {
+    params: GridParams,
+    /// Corner of cell (0, 0, 0), m.
+    origin: Vec3,
+    /// Cells along x, y, z.
+    dims: [u32; 3],
+    mesh: TriMesh,
+    mesh_hash: [u8; 32],
+    normals: Pseudonormals,
+    /// Keys `(bz · nby + by) · nbx + bx` of the stored bricks, ascending.
+    brick_keys: Vec<u64>,
+    /// `BRICK_CELLS` offsets per stored brick, plus one: cell `k` of brick `b` holds
+    /// `candidates[cell_start[b·512 + k] .. cell_start[b·512 + k + 1]]`; empty when equal.
+    /// Local cell index `k = (lz · 8 + ly) · 8 + lx`.
+    cell_start: Vec<u32>,
+    /// Candidate faces, ascending within a cell.
+    candidates: Vec<u32>,
+}
+
+impl DistanceGrid {
+    /// Builds the grid of `mesh` (see [`build`]).
+    pub fn build(
+        mesh: TriMesh,
+        params: &GridParams,
+        options: &BuildOptions,
+    ) -> Result<(DistanceGrid, BuildStats), GridError> {
+        build::build(mesh, params, options)
+    }
+
+    pub fn params(&self) -> &GridParams {
+        &self.params
+    }
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
+    pub fn dims(&self) -> [u32; 3] {
+        self.dims
+    }
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.mesh.vertices
+    }
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.mesh.triangles
+    }
+    pub fn normals(&self) -> &Pseudonormals {
+        &self.normals
+    }
+    /// The [`TriMesh::hash`] of the mesh it was built from.
+    pub fn mesh_hash(&self) -> [u8; 32] {
+        self.mesh_hash
+    }
+
+    /// Refuses a grid built from another mesh or with other parameters (a stale artifact).
+    pub fn check_built_from(&self, mesh: &TriMesh, params: &GridParams) -> Result<(), GridError> {
+        if mesh.hash() != self.mesh_hash {
+            return Err(GridError::Stale {
+                what: format!(
+                    "the grid was built from another mesh (mesh hash {}, the scene's mesh has {})",
+                    short_hex(&self.mesh_hash),
+                    short_hex(&mesh.hash())
+                ),
+            });
+        }
+        if params.hash() != self.params.hash() {
+            return Err(GridError::Stale {
+                what: format!(
+                    "the grid was built with cell size {} m and band {} m, the scene needs cell size {} m and band {} m",
+                    self.params.cell_size, self.params.band, params.cell_size, params.band
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Bytes of the in-memory structure (mesh, normals, cell table).
+    pub fn memory_bytes(&self) -> u64 {
+        let v = self.mesh.vertices.len() as u64;
+        let f = self.mesh.triangles.len() as u64;
+        v * (24 + 24)
+            + f * (12 + 24 + 72)
+            + self.brick_keys.len() as u64 * 8
+            + self.cell_start.len() as u64 * 4
+            + self.candidates.len() as u64 * 4
+    }
+
+    /// Counts over the stored cells (one pass over the table).
+    pub fn cell_stats(&self) -> CellStats {
+        let mut cells = 0;
+        let mut max_candidates = 0;
+        for w in self.cell_start.windows(2) {
+            let n = w[1] - w[0];
+            if n > 0 {
+                cells += 1;
+                max_candidates = max_candidates.max(n);
+            }
+        }
+        CellStats {
+            cells,
+            bricks: self.brick_keys.len() as u64,
+            candidates: self.candidates.len() as u64,
+            max_candidates,
+        }
+    }
+
+    /// The candidate faces of the cell holding `p` (`None`: outside the grid or an empty cell).
+    pub fn candidates_at(&self, p: &Vec3) -> Option<&[u32]> {
+        let s = self.params.cell_size;
+        let mut cell = [0usize; 3];
+        for k in 0..3 {
+            let x = ((p[k] - self.origin[k]) / s).floor();
+            // Also false for NaN.
+            if !(x >= 0.0 && x < self.dims[k] as f64) {
+                return None;
+            }
+            cell[k] = x as usize;
+        }
+        let nb = brick_dims(self.dims);
+        let key = ((cell[2] / BRICK) as u64 * nb[1] + (cell[1] / BRICK) as u64) * nb[0]
+            + (cell[0] / BRICK) as u64;
+        let brick = self.brick_keys.binary_search(&key).ok()?;
+        let local = ((cell[2] % BRICK) * BRICK + cell[1] % BRICK) * BRICK + cell[0] % BRICK;
+        let slot = brick * BRICK_CELLS + local;
+        let (start, end) = (
+            self.cell_start[slot] as usize,
+            self.cell_start[slot + 1] as usize,
+        );
+        (start < end).then(|| &self.candidates[start..end])
+    }
+
+    /// The exact answer at `p` among all faces, ignoring the grid (for tests and benchmarks;
+    /// O(faces)). Equal to [`DistanceGrid::query`] wherever that answers.
+    pub fn query_exhaustive(&self, p: &Vec3) -> Option<SurfaceQuery> {
+        self.answer(p, 0..self.mesh.triangles.len() as u32)
+    }
+
+    /// Nearest among `faces` (ascending), as a query answer; `None` beyond the band.
+    fn answer(&self, p: &Vec3, faces: impl Iterator<Item = u32>) -> Option<SurfaceQuery> {
+        let mut best: Option<(f64, u32, Vec3, TriangleFeature)> = None;
+        for f in faces {
+            let triangle = self.mesh.triangle(FaceId(f));
+            let (q, feature) = closest_point_on_triangle(p, &triangle);
+            let d2 = (q - p).norm_squared();
+            // Strict: among equal distances the smallest face index wins.
+            if best.is_none_or(|b| d2 < b.0) {
+                best = Some((d2, f, q, feature));
+            }
+        }
+        let (d2, f, closest_point, feature) = best?;
+        let distance = d2.sqrt();
+        if distance > self.params.band {
+            return None;
+        }
+        let normal = match feature {
+            TriangleFeature::Face => self.normals.face[f as usize],
+            TriangleFeature::Edge(e) => self.normals.edge[f as usize][e as usize],
+            TriangleFeature::Vertex(k) => {
+                self.normals.vertex[self.mesh.triangles[f as usize][k as usize] as usize]
+            }
+        };
+        let side = (p - closest_point).dot(&normal);
+        let signed_distance = if side < 0.0 { -distance } else { distance };
+        Some(SurfaceQuery {
+            distance,
+            signed_distance,
+            normal,
+            closest_point,
+            face: FaceId(f),
+        })
+    }
+
+    /// The surface seen from `p`: exact, from the candidates of `p`'s cell; `None` when `p` is
+    /// farther than the band from the surface (or outside the grid).
+    pub fn query(&self, p: &Vec3) -> Option<SurfaceQuery> {
+        let faces = self.candidates_at(p)?;
+        self.answer(p, faces.iter().copied())
+    }
+}
+
+impl SurfaceField for DistanceGrid {
+    fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
+        DistanceGrid::query(self, point)
+    }
+}
+
+/// Bricks along each axis.
+pub(crate) fn brick_dims(dims: [u32; 3]) -> [u64; 3] {
+    dims.map(|d| (d as u64).div_ceil(BRICK as u64))
+}
+
+/// The first 8 bytes of a hash, in hex (for messages).
+pub fn short_hex(hash: &[u8; 32]) -> String {
+    hash[..8].iter().map(|b| format!("{b:02x}")).collect()
+}
