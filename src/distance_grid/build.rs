@@ -93,6 +93,19 @@ pub fn build(
         return Err(too_large(base_bytes, true));
     }
 
+    // First, from the band volume alone (O(faces)): cells ≈ area · 2(band + r) / s³, each with
+    // a 4-byte offset and at least one 4-byte candidate.
+    let area = mesh.area();
+    let band_cells = (area * 2.0 * (params.band + r) / (s * s * s)).ceil();
+    let volume_estimate = base_bytes as f64 + 8.0 * band_cells;
+    if volume_estimate > options.max_memory as f64 {
+        return Err(too_large(
+            volume_estimate.min(u64::MAX as f64) as u64,
+            false,
+        ));
+    }
+    let band_cells = band_cells as u64;
+
     let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
         .map(|f| mesh.triangle(FaceId(f as u32)))
         .collect();
@@ -145,8 +158,6 @@ pub fn build(
 
     // Before any cell is computed: the table of the touched bricks (an upper bound of the stored
     // ones) plus one candidate per cell of the band volume (a lower bound of the candidates).
-    let area = mesh.area();
-    let band_cells = (area * 2.0 * (params.band + r) / (s * s * s)).ceil() as u64;
     let table_bytes = runs.len() as u64 * (8 + 4 * BRICK_CELLS as u64);
     let cells_estimate = band_cells.min(runs.len() as u64 * BRICK_CELLS as u64);
     let estimate = base_bytes + table_bytes + 4 * cells_estimate;

@@ -19,6 +19,7 @@
 pub mod build;
 pub mod file;
 pub mod normals;
+pub mod run;
 
 pub use build::{BuildOptions, BuildStats};
 pub use normals::Pseudonormals;
@@ -110,12 +111,27 @@ pub enum GridError {
     Format { path: PathBuf, what: String },
     #[error("{what}; rebuild it with `preprocess MESH -o GRID`")]
     Stale { what: String },
+    #[error("{source_name}: line {line}: {what}")]
+    Points {
+        source_name: String,
+        line: usize,
+        what: String,
+    },
+    #[error("{source_name}: cannot read")]
+    ReadPoints {
+        source_name: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("writing the probe results")]
+    WriteResults(#[source] std::io::Error),
 }
 
 impl Classify for GridError {
     fn exit_kind(&self) -> ExitKind {
         match self {
-            GridError::Write { .. } => ExitKind::Runtime,
+            GridError::Write { .. } | GridError::WriteResults(_) => ExitKind::Runtime,
+            GridError::ReadPoints { source, .. } => source.exit_kind(),
             GridError::Read { source, .. } => source.exit_kind(),
             _ => ExitKind::BadInput,
         }

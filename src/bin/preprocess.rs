@@ -1,0 +1,148 @@
+//! `preprocess`: triangle mesh (OBJ) -> nearest-face grid file, and `preprocess probe` to query one.
+//!
+//! ```text
+//! preprocess MESH -o GRID [--support-radius H] [--cell-size S] [--band B] [--scale F]
+//!            [--up-axis y|z] [--max-memory 4GiB] [--quiet]
+//! preprocess probe GRID POINTS        (POINTS: CSV x,y,z, or - for stdin)
+//! ```
+//! The bare form builds (a mesh file literally named `probe` must be given as `./probe`).
+
+use clap::{Args, Parser, Subcommand};
+use floodsph::cli::{run, CliError};
+use floodsph::distance_grid::run::{build_grid_file, parse_bytes, probe, BuildConfig};
+use floodsph::distance_grid::GridParams;
+use floodsph::mesh::{ObjOptions, UpAxis};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Builds the nearest-face grid of a mesh (the collision and surface-fitting accelerator), or
+/// probes one.
+#[derive(Parser, Debug)]
+#[command(
+    name = "preprocess",
+    version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    build: BuildArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Answers queries from a grid file: one CSV row per point on stdout
+    /// (x,y,z,distance,signed_distance,nx,ny,nz,face; empty fields beyond the band).
+    Probe {
+        /// The grid file.
+        grid: PathBuf,
+        /// CSV of points `x,y,z` (header optional), or `-` for standard input.
+        points: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+struct BuildArgs {
+    /// The mesh (Wavefront OBJ; all objects merged, polygons triangulated).
+    #[arg(required = true)]
+    mesh: Option<PathBuf>,
+    /// The grid file to write.
+    #[arg(short, long, required = true, value_name = "GRID")]
+    output: Option<PathBuf>,
+    /// SPH support radius h, m: the defaults are band = h, cell size = h/2.
+    #[arg(
+        long,
+        value_name = "METRES",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    support_radius: f64,
+    /// Edge of a grid cell, m [default: h/2].
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+    cell_size: Option<f64>,
+    /// Queries answer within this distance of the surface, m [default: h].
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+    band: Option<f64>,
+    /// Metres per mesh unit.
+    #[arg(
+        long,
+        value_name = "FACTOR",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    scale: f64,
+    /// The mesh's up axis: y (OBJ convention, rotated to the Z-up world) or z.
+    #[arg(long, value_name = "AXIS", default_value = "y")]
+    up_axis: String,
+    /// Refuse a grid needing more memory than this (e.g. 4GiB, 512MiB, 1000000).
+    #[arg(long, value_name = "BYTES", default_value = "4GiB")]
+    max_memory: String,
+    /// No parameters line, progress bar or summary.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn positive(flag: &str, value: f64) -> Result<f64, CliError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(CliError::bad_input(format!(
+            "{flag} {value}: expected a positive number of metres"
+        )))
+    }
+}
+
+impl TryFrom<BuildArgs> for BuildConfig {
+    type Error = CliError;
+    fn try_from(a: BuildArgs) -> Result<Self, CliError> {
+        let h = positive("--support-radius", a.support_radius)?;
+        let defaults = GridParams::for_support_radius(h);
+        let params = GridParams {
+            cell_size: positive("--cell-size", a.cell_size.unwrap_or(defaults.cell_size))?,
+            band: positive("--band", a.band.unwrap_or(defaults.band))?,
+        };
+        if !(a.scale.is_finite() && a.scale > 0.0) {
+            return Err(CliError::bad_input(format!(
+                "--scale {}: expected a positive factor",
+                a.scale
+            )));
+        }
+        let up_axis: UpAxis = a
+            .up_axis
+            .parse()
+            .map_err(|e| CliError::bad_input(format!("--up-axis: {e}")))?;
+        let max_memory = parse_bytes(&a.max_memory)
+            .map_err(|e| CliError::bad_input(format!("--max-memory: {e}")))?;
+        let (Some(mesh), Some(output)) = (a.mesh, a.output) else {
+            return Err(CliError::bad_input("expected `preprocess MESH -o GRID`"));
+        };
+        Ok(BuildConfig {
+            mesh,
+            output,
+            obj: ObjOptions {
+                scale: a.scale,
+                up_axis,
+            },
+            params,
+            support_radius: h,
+            cell_size_given: a.cell_size.is_some(),
+            band_given: a.band.is_some(),
+            max_memory,
+            quiet: a.quiet,
+        })
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    run(|| match cli.command {
+        Some(Command::Probe { grid, points }) => {
+            let stdout = std::io::stdout();
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            probe(&grid, &points, &mut out).map(|_| ())
+        }
+        None => build_grid_file(&BuildConfig::try_from(cli.build)?),
+    })
+}

@@ -1,0 +1,199 @@
+//! The two commands of `preprocess`, as library calls: build a grid file from a mesh, and probe a
+//! grid file at points read from CSV.
+//!
+//! Why here: binaries stay thin (clap struct → validated config → one call); this module holds
+//! the pipeline, the summary line and the CSV handling so that they are testable.
+
+use super::{format_bytes, BuildOptions, DistanceGrid, GridError, GridParams};
+use crate::atomic_file::is_stdio;
+use crate::cli::{CliError, Context};
+use crate::geometry::Vec3;
+use crate::mesh::{load_obj, ObjOptions};
+use crate::progress::Progress;
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+
+/// A validated `preprocess MESH -o GRID` invocation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildConfig {
+    pub mesh: PathBuf,
+    pub output: PathBuf,
+    pub obj: ObjOptions,
+    pub params: GridParams,
+    /// Where the parameters came from, for the first line printed.
+    pub support_radius: f64,
+    pub cell_size_given: bool,
+    pub band_given: bool,
+    pub max_memory: u64,
+    pub quiet: bool,
+}
+
+/// Builds and writes the grid; prints the parameters, progress and the one-line summary on
+/// stderr (unless quiet).
+pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
+    let started = std::time::Instant::now();
+    let say = |line: String| {
+        if !config.quiet {
+            eprintln!("{line}");
+        }
+    };
+    let origin = |given: bool, default: &'static str| if given { "given" } else { default };
+    say(format!(
+        "preprocess: band {} m ({}), cell size {} m ({}), support radius h = {} m",
+        config.params.band,
+        origin(config.band_given, "default: h"),
+        config.params.cell_size,
+        origin(config.cell_size_given, "default: h/2"),
+        config.support_radius
+    ));
+    let loaded = load_obj(&config.mesh, &config.obj)?;
+    let faces = loaded.mesh.face_count();
+    let progress = Progress::new(100, "%", config.quiet);
+    progress.set_message("building grid");
+    let report = |done: u64, total: u64| progress.set_position(done * 100 / total.max(1));
+    let options = BuildOptions {
+        max_memory: config.max_memory,
+        progress: Some(&report),
+    };
+    let (grid, _stats) = DistanceGrid::build(loaded.mesh, &config.params, &options)
+        .with_context(|| format!("building the grid of {}", config.mesh.display()))?;
+    progress.set_message("writing");
+    grid.save(&config.output)?;
+    let cells = grid.cell_stats();
+    let file_size = std::fs::metadata(&config.output)
+        .map(|m| m.len())
+        .unwrap_or(0);
+    progress.finish(format!(
+        "preprocess: {} -> {}: {faces} faces ({} degenerate skipped), {} cells stored in {} bricks, candidates per cell mean {:.2} max {}, file {}, memory {}, {:.2} s",
+        config.mesh.display(),
+        config.output.display(),
+        loaded.degenerate_skipped,
+        cells.cells,
+        cells.bricks,
+        cells.mean_candidates(),
+        cells.max_candidates,
+        format_bytes(file_size),
+        format_bytes(grid.memory_bytes()),
+        started.elapsed().as_secs_f64()
+    ));
+    Ok(())
+}
+
+/// The CSV header `probe` prints.
+pub const PROBE_HEADER: &str = "x,y,z,distance,signed_distance,nx,ny,nz,face";
+
+/// Answers every point of `points` (CSV `x,y,z`, header optional, `-` for stdin) from the grid
+/// file, one CSV row each on `out`. Returns the number of points.
+pub fn probe(grid: &PathBuf, points: &PathBuf, out: &mut impl Write) -> Result<usize, CliError> {
+    let grid = DistanceGrid::load(grid)?;
+    let source_name = if is_stdio(points) {
+        "standard input".to_string()
+    } else {
+        points.display().to_string()
+    };
+    let read_error = |source| GridError::ReadPoints {
+        source_name: source_name.clone(),
+        source,
+    };
+    let reader: Box<dyn BufRead> = if is_stdio(points) {
+        Box::new(std::io::stdin().lock())
+    } else {
+        Box::new(std::io::BufReader::new(
+            std::fs::File::open(points).map_err(read_error)?,
+        ))
+    };
+    let write = |e| CliError::from(GridError::WriteResults(e));
+    writeln!(out, "{PROBE_HEADER}").map_err(write)?;
+    let mut count = 0;
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(read_error)?;
+        let text = line.trim();
+        if text.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        let values: Option<Vec<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
+        let p = match values {
+            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+                Vec3::new(v[0], v[1], v[2])
+            }
+            // A header is allowed as the first line.
+            None if n == 0 && count == 0 => continue,
+            _ => {
+                return Err(GridError::Points {
+                    source_name,
+                    line: n + 1,
+                    what: format!("expected `x,y,z` with 3 finite numbers, found `{text}`"),
+                }
+                .into())
+            }
+        };
+        match grid.query(&p) {
+            Some(q) => writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{}",
+                p.x,
+                p.y,
+                p.z,
+                q.distance,
+                q.signed_distance,
+                q.normal.x,
+                q.normal.y,
+                q.normal.z,
+                q.face.0
+            ),
+            None => writeln!(out, "{},{},{},,,,,,", p.x, p.y, p.z),
+        }
+        .map_err(write)?;
+        count += 1;
+    }
+    out.flush().map_err(write)?;
+    Ok(count)
+}
+
+/// Parses a byte count: a number with an optional unit `B`, `K`/`KiB`, `M`/`MiB`, `G`/`GiB`,
+/// `T`/`TiB` (powers of 1024) or `KB`, `MB`, `GB`, `TB` (powers of 1000), case-insensitive.
+pub fn parse_bytes(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (number, unit) = t.split_at(split);
+    let factor: f64 = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "k" | "kib" => 1024.0,
+        "m" | "mib" => 1024f64.powi(2),
+        "g" | "gib" => 1024f64.powi(3),
+        "t" | "tib" => 1024f64.powi(4),
+        "kb" => 1e3,
+        "mb" => 1e6,
+        "gb" => 1e9,
+        "tb" => 1e12,
+        _ => f64::NAN,
+    };
+    let value: f64 = number.parse().unwrap_or(f64::NAN) * factor;
+    if value.is_finite() && value >= 1.0 && value < 1.8e19 {
+        Ok(value as u64)
+    } else {
+        Err(format!(
+            "`{text}` is not a byte size (expected a positive number with an optional unit, like 4GiB, 512MiB or 1000000)"
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn byte_sizes() {
+        assert_eq!(parse_bytes("4GiB"), Ok(4 << 30));
+        assert_eq!(parse_bytes("4 g"), Ok(4 << 30));
+        assert_eq!(parse_bytes("1.5MiB"), Ok(3 << 19));
+        assert_eq!(parse_bytes("2GB"), Ok(2_000_000_000));
+        assert_eq!(parse_bytes("1000"), Ok(1000));
+        assert!(parse_bytes("-1G").is_err());
+        assert!(parse_bytes("lots").is_err());
+        assert!(parse_bytes("0").is_err());
+    }
+}
