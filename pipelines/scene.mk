@@ -1,0 +1,34 @@
+# One scene through the whole pipeline: preprocess -> simulate -> reconstruct -> export.
+#
+# Usage (from the repository root; the per-scene makefiles beside this one set the variables):
+#   make -f pipelines/scene.mk SCENE=... MESH=... GRID_PARAMS=... OUT=... [target]
+#
+#   SCENE        the scene file (simulation parameters: physics, time, fluid, collision)
+#   MESH         the obstacle mesh (OBJ)
+#   GRID_PARAMS  a make fragment setting GRID_CELL_SIZE, GRID_BAND, MESH_UP_AXIS, MESH_SCALE
+#   OUT          where artifacts go
+#   BIN          where the binaries are (default target/release; `make build` makes them)
+#
+# The nearest-face grid is the expensive, cached artifact: it depends only on the mesh and on
+# GRID_PARAMS, never on the scene file, so changing viscosity or duration does not rebuild it,
+# while changing the mesh or the cell size does.
+
+BIN ?= target/release
+include $(GRID_PARAMS)
+
+GRID := $(OUT)/model.grid
+FRAMES := $(OUT)/frames
+SURFACES := $(OUT)/surfaces
+DAE := $(OUT)/dae
+
+.PHONY: all grid frames surfaces dae
+all: dae
+grid: $(GRID)
+frames: $(FRAMES)/.complete
+surfaces: $(SURFACES)/.complete
+dae: $(DAE)/.complete
+
+$(GRID): $(MESH) $(GRID_PARAMS)
+	@mkdir -p $(OUT)
+	$(BIN)/preprocess $(MESH) -o $@ --cell-size $(GRID_CELL_SIZE) --band $(GRID_BAND) \
+	  --up-axis $(MESH_UP_AXIS) --scale $(MESH_SCALE)
