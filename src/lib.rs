@@ -12,7 +12,10 @@
 pub mod atomic_file;
 pub mod cli;
 pub mod collision;
+pub mod eos;
 pub mod geometry;
+pub mod kernels;
+pub mod neighbours;
 pub mod particles;
 pub mod progress;
 pub mod surface_mesh;
