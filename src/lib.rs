@@ -19,3 +19,4 @@ pub mod neighbours;
 pub mod particles;
 pub mod progress;
 pub mod surface_mesh;
+pub mod solver;

@@ -1,0 +1,327 @@
+//! The SPH solver: one leap-frog step of the weakly compressible fluid (METHOD.md sections 1
+//! and 2).
+//!
+//! What it does, per [`Solver::step`] (kick-drift-kick leap-frog, valid with a step that changes
+//! between steps):
+//! 1. `v += a dt/2` with the accelerations of the previous step;
+//! 2. `x_old = x; x += v dt`; the [`Collider`] corrects `x` and `v` (METHOD.md section 3);
+//! 3. particles outside the domain box (or with a non-finite position) are removed and counted;
+//! 4. neighbour search by the chosen [`NeighbourMethod`]; with cell indexing the particles are
+//!    permuted into cell order (`Particles::permute`) for memory locality;
+//! 5. density, pressure and accelerations (`muller2003.rs`);
+//! 6. `v += a dt/2`.
+//!
+//! [`Solver::next_dt`] picks the next step from the state (`timestep.rs`).
+//!
+//! Determinism: every pass is an indexed parallel map whose per-particle sums run over the
+//! neighbours in ascending index; the reductions are maxima (exact in any order) or fixed-chunk
+//! sums added in chunk order. The state after any number of steps is byte-identical whatever
+//! the thread count (tests/sph_physics.rs).
+//!
+//! Artificial viscosity, measured (dam break of 0.4 × 0.4 × 0.8 m at s = 2 cm, Tait c = 30 m/s,
+//! μ = 1e-3 Pa·s, benches/neighbours.rs setup): with α = 0 the density error and velocity noise
+//! of the column grow until particles jitter at the floor; α = 0.05 keeps them bounded. It is a
+//! separate parameter, 0 turns it off.
+//!
+//! What it does not do: boundary particles, inflow, or adding particles between steps without
+//! calling [`Solver::initialise`] again.
+
+mod muller2003;
+mod parameters;
+mod timestep;
+
+pub use parameters::{
+    particle_mass_for_spacing, FluidParameters, SurfaceTension, TimeStepping,
+    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL, DEFAULT_FORCE_FACTOR,
+};
+
+use crate::cli::{Classify, ExitKind};
+use crate::collision::Collider;
+use crate::geometry::Vec3;
+use crate::kernels::Kernels;
+pub use crate::neighbours::NeighbourMethod;
+use crate::neighbours::{NeighbourError, NeighbourSearch, CHUNK};
+use crate::particles::{Particles, PermuteScratch};
+use rayon::prelude::*;
+
+/// Why a solver cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    #[error("fluid parameter {field}: expected {expected}")]
+    Parameter { field: String, expected: String },
+    #[error("neighbour search")]
+    Neighbours(#[source] NeighbourError),
+}
+
+impl Classify for SolverError {
+    fn exit_kind(&self) -> ExitKind {
+        ExitKind::BadInput
+    }
+}
+
+impl From<NeighbourError> for SolverError {
+    fn from(error: NeighbourError) -> Self {
+        SolverError::Neighbours(error)
+    }
+}
+
+/// What one step did.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Particles removed for leaving the domain box in this step.
+    pub removed: usize,
+    /// Particles left.
+    pub particles: usize,
+    /// Largest `|v|`, m/s, at the end of the step.
+    pub max_speed: f64,
+    /// Largest `|a|`, m/s², at the end of the step.
+    pub max_acceleration: f64,
+    /// Largest `|ρ − ρ0| / ρ0`.
+    pub max_density_error: f64,
+    /// Ordered neighbour pairs `(i, j)`, `i ≠ j` (twice the unordered pairs).
+    pub neighbour_pairs: usize,
+    /// `Σ ½ m |v|²`, J, at the end of the step.
+    pub kinetic_energy: f64,
+    /// Particles the collider corrected.
+    pub collisions: usize,
+}
+
+impl StepStats {
+    /// Mean number of neighbours per particle.
+    pub fn mean_neighbours(&self) -> f64 {
+        if self.particles == 0 {
+            0.0
+        } else {
+            self.neighbour_pairs as f64 / self.particles as f64
+        }
+    }
+}
+
+/// The SPH solver with its reused buffers.
+pub struct Solver {
+    params: FluidParameters,
+    kernels: Kernels,
+    search: NeighbourSearch,
+    domain_min: Vec3,
+    domain_max: Vec3,
+    acceleration: Vec<Vec3>,
+    old_positions: Vec<Vec3>,
+    keep: Vec<bool>,
+    permute_scratch: PermuteScratch,
+    energy_chunks: Vec<f64>,
+    last: StepStats,
+}
+
+impl Solver {
+    /// A solver for the fluid in the domain box (m); particles leaving it are removed.
+    pub fn new(
+        params: FluidParameters,
+        method: NeighbourMethod,
+        domain_min: Vec3,
+        domain_max: Vec3,
+    ) -> Result<Self, SolverError> {
+        params
+            .validate()
+            .map_err(|(field, expected)| SolverError::Parameter { field, expected })?;
+        let search = NeighbourSearch::new(method, params.support_radius, domain_min, domain_max)?;
+        Ok(Solver {
+            kernels: Kernels::new(params.support_radius),
+            params,
+            search,
+            domain_min,
+            domain_max,
+            acceleration: Vec::new(),
+            old_positions: Vec::new(),
+            keep: Vec::new(),
+            permute_scratch: PermuteScratch::default(),
+            energy_chunks: Vec::new(),
+            last: StepStats::default(),
+        })
+    }
+
+    pub fn parameters(&self) -> &FluidParameters {
+        &self.params
+    }
+
+    pub fn method(&self) -> NeighbourMethod {
+        self.search.method()
+    }
+
+    /// Removes particles outside the domain, checks the neighbour search can hold the rest
+    /// (the cell-index key budget), and computes density, pressure and accelerations: the
+    /// state [`step`](Self::step) starts from. Call again after adding particles.
+    pub fn initialise(&mut self, particles: &mut Particles) -> Result<StepStats, SolverError> {
+        let removed = self.remove_outside(particles);
+        self.search.reserve(particles.len())?;
+        self.update(particles)?;
+        self.last.removed = removed;
+        Ok(self.last)
+    }
+
+    /// The next time step, s, from the state of the last step (or of `initialise`).
+    pub fn next_dt(&self, stepping: &TimeStepping) -> f64 {
+        timestep::time_step(
+            stepping,
+            &self.params,
+            self.last.max_speed,
+            self.last.max_acceleration,
+        )
+    }
+
+    /// Advances the particles by `dt` seconds (see the module doc for the sequence).
+    ///
+    /// # Panics
+    /// If particles were added since [`initialise`](Self::initialise) beyond what the
+    /// cell-index keys can hold: call `initialise` after adding particles, it reports this as
+    /// an error.
+    pub fn step(&mut self, particles: &mut Particles, dt: f64, collider: &dyn Collider) -> StepStats {
+        if self.acceleration.len() != particles.len() {
+            // Particles were added or removed by the caller: start from a consistent state.
+            if let Err(error) = self.update(particles) {
+                panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+            }
+        }
+        let half = 0.5 * dt;
+        kick(&mut particles.velocity, &self.acceleration, half);
+        self.old_positions.clear();
+        self.old_positions.extend_from_slice(&particles.position);
+        particles
+            .position
+            .par_iter_mut()
+            .zip(particles.velocity.par_iter())
+            .for_each(|(x, v)| *x += v * dt);
+        let collision = collider.resolve(
+            &self.old_positions,
+            &mut particles.position,
+            &mut particles.velocity,
+            dt,
+        );
+        let removed = self.remove_outside(particles);
+        if let Err(error) = self.update_forces(particles) {
+            panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+        }
+        kick(&mut particles.velocity, &self.acceleration, half);
+        self.measure(particles);
+        self.last.removed = removed;
+        self.last.collisions = collision.corrected;
+        self.last
+    }
+
+    /// Neighbours, density, pressure, accelerations and the statistics.
+    fn update(&mut self, particles: &mut Particles) -> Result<(), SolverError> {
+        self.update_forces(particles)?;
+        self.measure(particles);
+        Ok(())
+    }
+
+    fn update_forces(&mut self, particles: &mut Particles) -> Result<(), SolverError> {
+        let lists = self.search.build(&particles.position)?;
+        self.last.neighbour_pairs = lists.pair_count();
+        if let Some(order) = self.search.order() {
+            particles.permute(order, &mut self.permute_scratch);
+        }
+        let lists = self.search.lists();
+        muller2003::density_and_pressure(
+            &self.params,
+            &self.kernels,
+            lists,
+            &particles.position,
+            &mut particles.density,
+            &mut particles.pressure,
+        );
+        self.acceleration.resize(particles.len(), Vec3::zeros());
+        muller2003::accelerations(
+            &self.params,
+            &self.kernels,
+            lists,
+            &particles.position,
+            &particles.velocity,
+            &particles.density,
+            &particles.pressure,
+            &mut self.acceleration,
+        );
+        Ok(())
+    }
+
+    /// Maxima (exact in any order) and the kinetic energy (fixed chunks, summed in order).
+    fn measure(&mut self, particles: &Particles) {
+        let max = |a: f64, b: f64| a.max(b);
+        self.last.particles = particles.len();
+        self.last.max_speed = particles
+            .velocity
+            .par_iter()
+            .map(|v| v.norm())
+            .reduce(|| 0.0, max);
+        self.last.max_acceleration = self
+            .acceleration
+            .par_iter()
+            .map(|a| a.norm())
+            .reduce(|| 0.0, max);
+        let rho0 = self.params.rest_density;
+        self.last.max_density_error = particles
+            .density
+            .par_iter()
+            .map(|rho| (rho - rho0).abs() / rho0)
+            .reduce(|| 0.0, max);
+        let m = self.params.particle_mass;
+        self.energy_chunks.clear();
+        particles
+            .velocity
+            .par_chunks(CHUNK)
+            .map(|chunk| chunk.iter().map(|v| 0.5 * m * v.norm_squared()).sum::<f64>())
+            .collect_into_vec(&mut self.energy_chunks);
+        self.last.kinetic_energy = self.energy_chunks.iter().sum();
+    }
+
+    /// Removes particles outside the domain box or with a non-finite position.
+    fn remove_outside(&mut self, particles: &mut Particles) -> usize {
+        let (min, max) = (self.domain_min, self.domain_max);
+        self.keep.clear();
+        particles
+            .position
+            .par_iter()
+            .map(|x| (0..3).all(|a| x[a] >= min[a] && x[a] <= max[a]))
+            .collect_into_vec(&mut self.keep);
+        let removed = self.keep.iter().filter(|&&k| !k).count();
+        if removed > 0 {
+            particles.retain(&self.keep);
+        }
+        removed
+    }
+}
+
+fn kick(velocities: &mut [Vec3], accelerations: &[Vec3], half_dt: f64) {
+    velocities
+        .par_iter_mut()
+        .zip(accelerations.par_iter())
+        .for_each(|(v, a)| *v += a * half_dt);
+}
+
+/// Cell-centred lattice points filling the box `[min, max]` at `spacing` (m): `⌊L/s⌋` layers
+/// along an edge of length `L` (a tolerance of 1e-9 layers absorbs rounding, so `[0, 1]` at
+/// 0.1 gives 10 layers), points at `min + (i + ½) s`, ordered x fastest, then y, then z.
+pub fn lattice_block(min: Vec3, max: Vec3, spacing: f64) -> Vec<Vec3> {
+    if !(spacing > 0.0 && spacing.is_finite()) {
+        return Vec::new();
+    }
+    let layers = |a: usize| {
+        let count = ((max[a] - min[a]) / spacing + 1e-9).floor();
+        if count.is_finite() && count > 0.0 {
+            count as usize
+        } else {
+            0
+        }
+    };
+    let (nx, ny, nz) = (layers(0), layers(1), layers(2));
+    let mut points = Vec::with_capacity(nx * ny * nz);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                points.push(
+                    min + Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing,
+                );
+            }
+        }
+    }
+    points
+}

@@ -1,0 +1,248 @@
+//! Density, pressure and accelerations of Müller et al. 2003 (METHOD.md section 1, Eqs 4, 10,
+//! 12–17), with Monaghan's artificial viscosity.
+//!
+//! What it does, for every particle `i` (in parallel, summing over its neighbours in ascending
+//! index, so the result is the same whatever the thread count):
+//! - density (Eq 4) `ρ_i = m W(0) + Σ_j m W_poly6(r_ij)`, then pressure from the equation of
+//!   state (Eq 13 or Tait, negative pressures clamped to 0, see `eos.rs`);
+//! - pressure (Eq 14, see "Choice" below) `f_i^p = −Σ_j m (p_i + p_j) / ρ_j ∇W_spiky`;
+//! - viscosity (Eq 15) `f_i^v = μ Σ_j m (v_j − v_i) / ρ_j ∇²W_visc`;
+//! - surface tension (Eqs 12, 16, 17), only when enabled: colour-field normal
+//!   `n = Σ_j m/ρ_j ∇W_poly6`, curvature term `∇²c = Σ_j m/ρ_j ∇²W_poly6` (the self term
+//!   included: `c_s` sums over all particles), `f^s = −σ ∇²c n/|n|` where `|n| > threshold`;
+//! - artificial viscosity (Monaghan 1992), an acceleration, only for approaching pairs:
+//!   `Π_ij = −α c h (v_ij·x_ij) / ((r² + 0.01 h²) ρ̄_ij)`, `a_i −= Σ_j m Π_ij ∇W_spiky`, with `h`
+//!   the support radius and `c` the speed of sound;
+//! - acceleration (Eq 10) `a_i = (f^p + f^v + f^s) / ρ_i + a^Π + g`.
+//!
+//! Every pair term of pressure, viscosity and artificial viscosity is antisymmetric under
+//! `i ↔ j` once multiplied by `m / ρ_i`, so momentum is conserved (tests/sph_physics.rs).
+//!
+//! Choice: Eq 14 as printed averages the pressures, `(p_i + p_j) / 2`. In the interior
+//! `Σ_j m/ρ_j ∇W ≈ 0`, so the printed form is `−½ ∇p`: half the pressure gradient, and a
+//! hydrostatic column would settle at twice the true pressure. We drop the ½, which keeps the
+//! symmetry (and momentum conservation) and gives `−∇p`; `pressure_force_is_the_gradient` below
+//! measures both forms on a lattice.
+//!
+//! One square root per pair: the spiky gradient and the viscosity Laplacian share `r`.
+//! What it does not do: find neighbours (`neighbours`), or integrate in time (`solver`).
+
+use super::parameters::FluidParameters;
+use crate::geometry::Vec3;
+use crate::kernels::Kernels;
+use crate::neighbours::NeighbourLists;
+use rayon::prelude::*;
+
+/// Eq 4 and the equation of state, into `density` and `pressure`.
+pub(crate) fn density_and_pressure(
+    params: &FluidParameters,
+    kernels: &Kernels,
+    lists: &NeighbourLists,
+    positions: &[Vec3],
+    density: &mut [f64],
+    pressure: &mut [f64],
+) {
+    let m = params.particle_mass;
+    let self_term = kernels.poly6(0.0);
+    density
+        .par_iter_mut()
+        .zip(pressure.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (rho, p))| {
+            let x = positions[i];
+            let mut sum = self_term;
+            for &j in lists.neighbours(i) {
+                sum += kernels.poly6((x - positions[j as usize]).norm_squared());
+            }
+            *rho = m * sum;
+            *p = params
+                .equation_of_state
+                .pressure(*rho, params.rest_density);
+        });
+}
+
+/// The per-pair constants of the force pass.
+struct ForceTerms<'a> {
+    kernels: &'a Kernels,
+    mass: f64,
+    viscosity: f64,
+    /// `α c h`, m²/s.
+    artificial: f64,
+    /// `0.01 h²`, m².
+    epsilon: f64,
+    tension_coefficient: f64,
+    tension_threshold: f64,
+    gravity: Vec3,
+}
+
+/// Eq 10 into `acceleration`.
+pub(crate) fn accelerations(
+    params: &FluidParameters,
+    kernels: &Kernels,
+    lists: &NeighbourLists,
+    positions: &[Vec3],
+    velocities: &[Vec3],
+    density: &[f64],
+    pressure: &[f64],
+    acceleration: &mut [Vec3],
+) {
+    let h = params.support_radius;
+    let terms = ForceTerms {
+        kernels,
+        mass: params.particle_mass,
+        viscosity: params.viscosity,
+        artificial: params.artificial_viscosity * params.equation_of_state.speed_of_sound() * h,
+        epsilon: 0.01 * h * h,
+        tension_coefficient: params.surface_tension.map_or(0.0, |t| t.coefficient),
+        tension_threshold: params.surface_tension.map_or(0.0, |t| t.threshold),
+        gravity: params.gravity,
+    };
+    let state = State {
+        lists,
+        positions,
+        velocities,
+        density,
+        pressure,
+    };
+    // Monomorphised variants: a feature that is off costs nothing in the pair loop.
+    let row: fn(&ForceTerms, &State, usize) -> Vec3 = match (
+        params.surface_tension.is_some(),
+        params.artificial_viscosity > 0.0,
+    ) {
+        (false, false) => acceleration_of::<false, false>,
+        (false, true) => acceleration_of::<false, true>,
+        (true, false) => acceleration_of::<true, false>,
+        (true, true) => acceleration_of::<true, true>,
+    };
+    acceleration
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, a)| *a = row(&terms, &state, i));
+}
+
+struct State<'a> {
+    lists: &'a NeighbourLists,
+    positions: &'a [Vec3],
+    velocities: &'a [Vec3],
+    density: &'a [f64],
+    pressure: &'a [f64],
+}
+
+#[inline(always)]
+fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
+    t: &ForceTerms,
+    s: &State,
+    i: usize,
+) -> Vec3 {
+    let k = t.kernels;
+    let x_i = s.positions[i];
+    let v_i = s.velocities[i];
+    let rho_i = s.density[i];
+    let p_i = s.pressure[i];
+    let mut pressure_sum = Vec3::zeros();
+    let mut viscosity_sum = Vec3::zeros();
+    let mut artificial_sum = Vec3::zeros();
+    let mut normal = Vec3::zeros();
+    let mut curvature = if TENSION {
+        k.poly6_laplacian(0.0) / rho_i
+    } else {
+        0.0
+    };
+    for &j in s.lists.neighbours(i) {
+        let j = j as usize;
+        let x_ij = x_i - s.positions[j];
+        let r_sq = x_ij.norm_squared();
+        let rho_j = s.density[j];
+        let inverse_rho_j = 1.0 / rho_j;
+        if TENSION {
+            normal += k.poly6_gradient(&x_ij, r_sq) * inverse_rho_j;
+            curvature += k.poly6_laplacian(r_sq) * inverse_rho_j;
+        }
+        // Coincident particles have no direction between them: no gradient term.
+        if r_sq == 0.0 {
+            continue;
+        }
+        let r = r_sq.sqrt();
+        let gradient = x_ij * k.spiky_gradient_factor(r);
+        pressure_sum += gradient * ((p_i + s.pressure[j]) * inverse_rho_j);
+        let v_j = s.velocities[j];
+        viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
+        if ARTIFICIAL {
+            let approach = (v_i - v_j).dot(&x_ij);
+            if approach < 0.0 {
+                let pi = -t.artificial * approach / ((r_sq + t.epsilon) * 0.5 * (rho_i + rho_j));
+                artificial_sum += gradient * pi;
+            }
+        }
+    }
+    let m = t.mass;
+    let mut force = -pressure_sum * m + viscosity_sum * (t.viscosity * m);
+    if TENSION {
+        normal *= m;
+        curvature *= m;
+        let length = normal.norm();
+        if length > t.tension_threshold && length > 0.0 {
+            force -= normal * (t.tension_coefficient * curvature / length);
+        }
+    }
+    force / rho_i - artificial_sum * m + t.gravity
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::EquationOfState;
+    use crate::neighbours::{NeighbourMethod, NeighbourSearch};
+
+    /// On a lattice (spacing s, h = 2.5 s, m = ρ0 s³) with a linear pressure field
+    /// `p = G z` and density set to ρ0, the acceleration of an interior particle is −G/ρ0
+    /// along z: the force is the pressure gradient, not half of it (Eq 14 as printed).
+    #[test]
+    fn pressure_force_is_the_gradient() {
+        let s = 0.1;
+        let n = 14;
+        let positions: Vec<Vec3> = (0..n * n * n)
+            .map(|q| Vec3::new((q % n) as f64, ((q / n) % n) as f64, (q / (n * n)) as f64) * s)
+            .collect();
+        let mut params = FluidParameters::water(s, 20.0);
+        params.support_radius = 2.5 * s;
+        params.viscosity = 0.0;
+        params.artificial_viscosity = 0.0;
+        params.gravity = Vec3::zeros();
+        params.equation_of_state = EquationOfState::Linear { stiffness: 1.0 };
+        let kernels = Kernels::new(params.support_radius);
+        let mut search = NeighbourSearch::new(
+            NeighbourMethod::AllPairs,
+            params.support_radius,
+            Vec3::repeat(-1.0),
+            Vec3::repeat(2.0),
+        )
+        .unwrap();
+        let lists = search.build(&positions).unwrap().clone();
+        let gradient = 5000.0; // Pa/m
+        let density = vec![params.rest_density; positions.len()];
+        let pressure: Vec<f64> = positions.iter().map(|x| gradient * x.z).collect();
+        let velocities = vec![Vec3::zeros(); positions.len()];
+        let mut acceleration = vec![Vec3::zeros(); positions.len()];
+        accelerations(
+            &params,
+            &kernels,
+            &lists,
+            &positions,
+            &velocities,
+            &density,
+            &pressure,
+            &mut acceleration,
+        );
+        let centre = 7 + n * (7 + n * 7);
+        // On a lattice the force is −G/ρ0 times the lattice moment M = s³ Σ_j z_j² |∇W(r_j)|/r_j
+        // of the spiky gradient, which the integral makes 1; summed independently (by hand, in
+        // Python, over the integer points closer than 2.5): M = 0.949828 (a 5 % discretisation
+        // error of the spiky kernel at h = 2.5 s; 0.9563 at 2 s, 0.9972 at 4 s). The printed
+        // Eq 14 would give half of this. Tolerance 1e-5 relative: M is quoted to 6 digits.
+        let expected = -gradient / params.rest_density * 0.949828;
+        let a = acceleration[centre];
+        assert!((a.z - expected).abs() < 1e-5 * expected.abs(), "{a:?} vs {expected}");
+        assert!(a.x.abs() < 1e-9 && a.y.abs() < 1e-9, "{a:?}");
+    }
+}

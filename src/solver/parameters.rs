@@ -1,0 +1,188 @@
+//! The fluid's physical parameters and the time-stepping choice (METHOD.md section 1).
+//!
+//! What it does: holds what a scene states about the fluid (rest density, particle mass,
+//! support radius, viscosities, surface tension, equation of state, gravity) and how the time
+//! step is chosen, and validates them with messages that name the field. Also the mass rule for
+//! particles laid on a lattice: `m = ρ0 s³` (each particle carries its lattice cell's volume of
+//! water), see [`particle_mass_for_spacing`].
+//!
+//! What it does not do: read scene files (the scene loader builds these structs).
+
+use crate::eos::EquationOfState;
+use crate::geometry::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Default artificial viscosity α (Monaghan 1992), dimensionless. Measured need: see the
+/// solver's module doc (a dam break at α = 0 is noisy; 0.05 damps the pressure noise without
+/// visibly slowing the surge).
+pub const DEFAULT_ARTIFICIAL_VISCOSITY: f64 = 0.05;
+
+/// Default CFL number λ_v of [`TimeStepping::Adaptive`], on the support radius `h`
+/// (`dt ≤ λ_v h / (c + v_max)`; 0.2 on `h` is Monaghan's 0.4 on the smoothing length `h/2`).
+pub const DEFAULT_CFL: f64 = 0.2;
+
+/// Default force factor λ_f (`dt ≤ λ_f √(h / a_max)`; 0.2 on `h` is ≈ Monaghan's 0.25 on
+/// `h/2`, rounded down).
+pub const DEFAULT_FORCE_FACTOR: f64 = 0.2;
+
+/// Colour-field surface tension (Eqs 12, 16, 17).
+#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceTension {
+    /// σ, N/m (water–air: 0.0728).
+    pub coefficient: f64,
+    /// The force acts only where `|n| = |∇c_s|` exceeds this, 1/m (a fraction of `1/h`, e.g.
+    /// `0.5 / h`, keeps it to the surface layer, where `|n|` is of order `1/h`).
+    pub threshold: f64,
+}
+
+/// The fluid as the solver sees it. Units: SI.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct FluidParameters {
+    /// ρ0, kg/m³ (water: 1000).
+    pub rest_density: f64,
+    /// m, kg: [`particle_mass_for_spacing`] for particles on a lattice.
+    pub particle_mass: f64,
+    /// h, m: neighbours are closer than `h`. With `h = 2 s` (s the lattice spacing) a particle
+    /// has ≈ 30 neighbours and the lattice density errs by +1.0 % (tests/sph_physics.rs).
+    pub support_radius: f64,
+    /// μ, dynamic viscosity, Pa·s (water at 20 °C: 1.0e-3), Eq 15.
+    pub viscosity: f64,
+    /// α, Monaghan's artificial viscosity, dimensionless; 0 turns it off.
+    pub artificial_viscosity: f64,
+    /// `None`: no surface tension, and no cost.
+    pub surface_tension: Option<SurfaceTension>,
+    pub equation_of_state: EquationOfState,
+    /// g, m/s² (the world is Z up: `(0, 0, −9.81)`).
+    pub gravity: Vec3,
+}
+
+/// The mass of a particle standing for a cube of side `spacing` (m) of fluid at rest density
+/// (kg/m³): `m = ρ0 s³`, kg.
+pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64) -> f64 {
+    rest_density * spacing * spacing * spacing
+}
+
+impl FluidParameters {
+    /// Water at 20 °C laid on a lattice of `spacing` m: ρ0 = 1000 kg/m³, `m = ρ0 s³`,
+    /// `h = 2 s`, μ = 1.0e-3 Pa·s, the default α, no surface tension, Tait with the given
+    /// speed of sound (m/s), gravity −9.81 m/s² along z.
+    pub fn water(spacing: f64, speed_of_sound: f64) -> Self {
+        FluidParameters {
+            rest_density: 1000.0,
+            particle_mass: particle_mass_for_spacing(1000.0, spacing),
+            support_radius: 2.0 * spacing,
+            viscosity: 1.0e-3,
+            artificial_viscosity: DEFAULT_ARTIFICIAL_VISCOSITY,
+            surface_tension: None,
+            equation_of_state: EquationOfState::Tait {
+                speed_of_sound,
+                gamma: crate::eos::DEFAULT_TAIT_GAMMA,
+            },
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+        }
+    }
+
+    /// `Err((field, expected))` for the first parameter out of range.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let positive = |field: &str, value: f64, unit: &str| {
+            if value > 0.0 && value.is_finite() {
+                Ok(())
+            } else {
+                Err((
+                    field.to_string(),
+                    format!("a positive number of {unit}, got {value}"),
+                ))
+            }
+        };
+        let non_negative = |field: &str, value: f64, unit: &str| {
+            if value >= 0.0 && value.is_finite() {
+                Ok(())
+            } else {
+                Err((
+                    field.to_string(),
+                    format!("a number ≥ 0 of {unit}, got {value}"),
+                ))
+            }
+        };
+        positive("rest_density", self.rest_density, "kg/m³")?;
+        positive("particle_mass", self.particle_mass, "kg")?;
+        positive("support_radius", self.support_radius, "m")?;
+        non_negative("viscosity", self.viscosity, "Pa·s")?;
+        non_negative("artificial_viscosity", self.artificial_viscosity, "(dimensionless)")?;
+        if let Some(tension) = &self.surface_tension {
+            non_negative("surface_tension.coefficient", tension.coefficient, "N/m")?;
+            non_negative("surface_tension.threshold", tension.threshold, "1/m")?;
+        }
+        self.equation_of_state
+            .validate()
+            .map_err(|message| {
+                let (field, expected) = message.split_once(": expected ").unwrap_or(("", &message));
+                (format!("equation_of_state.{field}"), expected.to_string())
+            })?;
+        if !self.gravity.iter().all(|g| g.is_finite()) {
+            return Err(("gravity".into(), format!("finite m/s², got {:?}", self.gravity)));
+        }
+        Ok(())
+    }
+}
+
+/// How the solver's time step is chosen.
+#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TimeStepping {
+    /// The same `dt`, s, every step.
+    Fixed { dt: f64 },
+    /// The largest `dt` (s) allowed by the CFL condition `dt ≤ cfl · h / (c + v_max)`, the
+    /// force criterion `dt ≤ force_factor · √(h / a_max)`, the viscous limit
+    /// `dt ≤ 0.125 h² ρ0 / μ` (Morris et al. 1997) and `max_dt`.
+    Adaptive {
+        #[serde(default = "default_cfl")]
+        cfl: f64,
+        #[serde(default = "default_force_factor")]
+        force_factor: f64,
+        max_dt: f64,
+    },
+}
+
+fn default_cfl() -> f64 {
+    DEFAULT_CFL
+}
+
+fn default_force_factor() -> f64 {
+    DEFAULT_FORCE_FACTOR
+}
+
+impl TimeStepping {
+    /// Adaptive stepping with the default λs and the given ceiling, s.
+    pub fn adaptive(max_dt: f64) -> Self {
+        TimeStepping::Adaptive {
+            cfl: DEFAULT_CFL,
+            force_factor: DEFAULT_FORCE_FACTOR,
+            max_dt,
+        }
+    }
+
+    /// `Err((field, expected))` for the first parameter out of range.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let check = |field: &str, value: f64| {
+            if value > 0.0 && value.is_finite() {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("a positive number, got {value}")))
+            }
+        };
+        match *self {
+            TimeStepping::Fixed { dt } => check("dt", dt),
+            TimeStepping::Adaptive {
+                cfl,
+                force_factor,
+                max_dt,
+            } => {
+                check("cfl", cfl)?;
+                check("force_factor", force_factor)?;
+                check("max_dt", max_dt)
+            }
+        }
+    }
+}
