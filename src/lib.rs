@@ -10,6 +10,7 @@
 //! (the OBJ convention) are rotated on load (`--up-axis y`, the default of `preprocess`).
 
 pub mod atomic_file;
+pub mod bvh;
 pub mod cli;
 pub mod collision;
 pub mod geometry;

@@ -1,0 +1,230 @@
+//! The distance method of collision (METHOD.md 4.2, Eq 20), made robust against tunnelling.
+//!
+//! Why it exists: it is the paper's fast method: one distance query per particle (the
+//! nearest-face grid, through any [`SurfaceField`]) instead of a segment–mesh intersection.
+//!
+//! # Response (per particle, after the drift), with `n` the normal pointing into the fluid and
+//! `dist` the distance to the surface on the fluid side
+//! 1. **Crossing** (tunnelling through a wall thinner than the step, or into a solid): the step
+//!    `x_old → x_new` is sphere-traced through the field (each query's distance is a ball free of
+//!    surface, `None` means at least `d` free, which requires the field's band to be `≥ d`). If
+//!    the trace meets the surface moving into it, the particle is put back at that contact,
+//!    `x = closest_point + ε n`, and its normal velocity reflected (step 3's rule). The trace only
+//!    runs when the step is longer than the distance at the new position (otherwise no surface
+//!    can lie on the segment), so a typical step costs one query.
+//! 2. **Wrong side** (fluid distance < 0 at the end, e.g. a particle that started inside): it is
+//!    projected to `closest_point + ε n` and its normal velocity reflected; repeated at most 4
+//!    times (a concave corner may need two or three projections).
+//! 3. **Eq 20 and Fig 1**, when `dist < d`:
+//!    - if `v·n < 0` (moving towards the surface) the velocity is reflected with a larger angle of
+//!      reflection than of incidence (Fig 1): the normal component is reversed and scaled by the
+//!      restitution `c_R`, the tangential one kept: `v ← v − (1 + c_R)(v·n) n`. With `c_R < 1`
+//!      the outgoing direction is flatter than the incoming one (`tan φ_r = tan φ_i / c_R`), which
+//!      is the paper's `φ_r > φ_i`; this is also Eq 19 at zero penetration, so both methods share
+//!      one restitution constant;
+//!    - then the push-out of Eq 20, `v ← v + c (2d − dist) n`, for every particle closer than `d`
+//!      (moving in or out: the paper adds it to fight creeping under gravity and pressure).
+//!
+//! # Units of the push-out gain `c`
+//! Eq 20 adds `c (2d − dist)` to a velocity once per collision pass, so `c` is a velocity gain in
+//! 1/s: the kick is between `c·d` (at the edge of the band) and `2c·d` (on the surface). Because it
+//! is applied every pass, the implied acceleration is `c (2d − dist) / Δt`: halving Δt doubles the
+//! push, as in the paper's formula. Consequences, measured in `tests/collision.rs`:
+//! - a particle that falls onto the floor under gravity ends hovering at `≈ d` from it: it enters
+//!   the band at speed `w`, is reflected to `c_R w` and pushed out over a penetration `≈ w Δt`
+//!   with acceleration `≈ c d / Δt`, so `w² ≈ c_R² w² + 2 c d w`, `w ≈ 2cd / (1 − c_R²)`,
+//!   independent of Δt; it rises `w²/(2g)` above `d`;
+//! - a particle *placed* deep in the band (e.g. an initial fluid block touching the floor) is
+//!   thrown out hard, since the acceleration scales as `1/Δt` (from rest at `d/2` with the
+//!   defaults, `d = 0.05 m`, Δt = 10⁻⁴ s: 6.5 m/s). Start fluid blocks at least `d` from walls.
+//!
+//! Default `c = 0.1 √(g/d)` (g = 9.81 m/s²): the kick at the band's edge is `c·d = 0.1 √(g d)`,
+//! the hover speed `w ≈ 0.25 √(g d)` and the hover lift `≈ d/32` (measured at d = 0.05 m: speeds
+//! 0.13–0.18 m/s, heights within `[0.997 d, 1.033 d]`, for Δt = 10⁻⁴ and 10⁻³ s). In the solver
+//! the pressure of the column above presses the bottom layer into the band; the push-out then
+//! balances it at `dist = 2d − a Δt / c` for a wall-ward acceleration `a`, and the projection of
+//! step 2 guarantees that no particle leaks whatever `c`.
+//!
+//! Not here: the nearest-face grid itself (another module implements [`SurfaceField`]).
+
+use super::{check, reflect_into, resolve_each, Collider, CollisionError, CollisionStats};
+use super::{FluidSide, Outcome};
+use crate::geometry::{SurfaceField, SurfaceQuery, Vec3};
+
+/// Sphere-tracing steps per particle before the conservative fallback (tangent-plane test).
+const MAX_TRACE: usize = 64;
+/// Projections onto the closest point per particle (concave corners need up to three).
+const MAX_PROJECT: usize = 4;
+
+/// Parameters of the distance method.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct DistanceConfig {
+    /// `d`, m: the band in which particles are reflected and pushed out (paper: `d = h`).
+    pub collision_distance: f64,
+    /// `c_R`, in [0, 1]: normal-velocity restitution of the reflection (paper's 0.45).
+    pub restitution: f64,
+    /// `c`, 1/s: velocity gain of the push-out, Eq 20 (see the module docs for the default).
+    pub push_out_gain: f64,
+    /// `ε`, m: how far on the fluid side a projected particle is put, in (0, d).
+    pub surface_offset: f64,
+}
+
+impl DistanceConfig {
+    /// The defaults for support radius `h`: `d = h`, `c_R = 0.45`, `c = 0.1 √(9.81 / h)`,
+    /// `ε = 10⁻³ h`.
+    pub fn for_support_radius(h: f64) -> Self {
+        DistanceConfig {
+            collision_distance: h,
+            restitution: 0.45,
+            push_out_gain: 0.1 * (9.81 / h).sqrt(),
+            surface_offset: 1e-3 * h,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), CollisionError> {
+        let d = self.collision_distance;
+        check("collision_distance", d, d > 0.0, "a positive length in m")?;
+        let r = self.restitution;
+        check("restitution", r, (0.0..=1.0).contains(&r), "in [0, 1]")?;
+        let c = self.push_out_gain;
+        check("push_out_gain", c, c >= 0.0, "a non-negative gain in 1/s")?;
+        let e = self.surface_offset;
+        check(
+            "surface_offset",
+            e,
+            e > 0.0 && e < d,
+            "a positive length below collision_distance",
+        )
+    }
+}
+
+/// The distance method over a surface field (the nearest-face grid, or an analytic field).
+pub struct DistanceCollider<'a, F: SurfaceField> {
+    field: &'a F,
+    side: FluidSide,
+    config: DistanceConfig,
+}
+
+impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
+    /// The field must answer (not `None`) everywhere within `config.collision_distance` of the
+    /// surface: its band must be at least `d`.
+    pub fn new(
+        field: &'a F,
+        side: FluidSide,
+        config: DistanceConfig,
+    ) -> Result<Self, CollisionError> {
+        config.validate()?;
+        Ok(DistanceCollider {
+            field,
+            side,
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &DistanceConfig {
+        &self.config
+    }
+
+    /// Fluid normal and fluid distance of a query.
+    #[inline]
+    fn oriented(&self, q: &SurfaceQuery) -> (Vec3, f64) {
+        (
+            self.side.fluid_normal(q.normal),
+            self.side.fluid_distance(q.signed_distance),
+        )
+    }
+
+    /// First contact of the segment `a → b` with the surface while moving into it, by sphere
+    /// tracing: `Some(query at the contact)`.
+    fn trace(&self, a: &Vec3, b: &Vec3) -> Option<SurfaceQuery> {
+        let seg = b - a;
+        let len = seg.norm();
+        let dir = seg / len;
+        let tol = 0.5 * self.config.surface_offset;
+        let mut s = 0.0;
+        let mut last = None;
+        for _ in 0..MAX_TRACE {
+            let p = a + dir * s;
+            match self.field.query(&p) {
+                None => s += self.config.collision_distance,
+                Some(q) => {
+                    let (n, fd) = self.oriented(&q);
+                    if fd < 0.0 || (q.distance <= tol && dir.dot(&n) < 0.0) {
+                        return Some(q);
+                    }
+                    s += q.distance.max(tol);
+                    last = Some(q);
+                }
+            }
+            if s >= len {
+                return None;
+            }
+        }
+        // Budget spent (grazing a surface): conservative test against the last tangent plane.
+        let q = last?;
+        let (n, _) = self.oriented(&q);
+        ((b - q.closest_point).dot(&n) < 0.0).then_some(q)
+    }
+
+    fn resolve_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3) -> Outcome {
+        let cfg = &self.config;
+        let mut out = Outcome::default();
+        let mut q = self.field.query(x);
+        let len = (*x - x0).norm();
+        // A surface point on the segment is within `len` of the new position.
+        let free = q.map_or(cfg.collision_distance, |q| q.distance);
+        if len > 0.0 && len >= free {
+            if let Some(c) = self.trace(x0, x) {
+                let (n, _) = self.oriented(&c);
+                *x = c.closest_point + cfg.surface_offset * n;
+                reflect_into(v, &n, cfg.restitution);
+                out.crossing = true;
+                out.projected = true;
+                q = self.field.query(x);
+            }
+        }
+        let mut settled = false;
+        for _ in 0..MAX_PROJECT {
+            let Some(qq) = q else {
+                settled = true;
+                break;
+            };
+            let (n, fd) = self.oriented(&qq);
+            if fd >= 0.0 {
+                settled = true;
+                break;
+            }
+            *x = qq.closest_point + cfg.surface_offset * n;
+            reflect_into(v, &n, cfg.restitution);
+            out.projected = true;
+            q = self.field.query(x);
+        }
+        if !settled {
+            out.unresolved = true;
+            return out;
+        }
+        if let Some(qq) = q {
+            let (n, fd) = self.oriented(&qq);
+            if fd < cfg.collision_distance {
+                out.reflected |= reflect_into(v, &n, cfg.restitution);
+                *v += cfg.push_out_gain * (2.0 * cfg.collision_distance - fd) * n;
+                out.pushed_out = cfg.push_out_gain > 0.0;
+            }
+        }
+        out
+    }
+}
+
+impl<F: SurfaceField> Collider for DistanceCollider<'_, F> {
+    fn resolve(
+        &self,
+        old_positions: &[Vec3],
+        positions: &mut [Vec3],
+        velocities: &mut [Vec3],
+        _dt: f64,
+    ) -> CollisionStats {
+        resolve_each(old_positions, positions, velocities, |x0, x, v| {
+            self.resolve_one(x0, x, v)
+        })
+    }
+}

@@ -1,0 +1,725 @@
+//! Collision of particles with the scene model: both methods of METHOD.md section 3 against
+//! generated meshes (box tank, thin slab, small city) and the exact box field.
+//!
+//! The particles here do not interact (no SPH): each is integrated by kick-drift-kick leap-frog
+//! under gravity, with the collider called after each drift as the solver does.
+
+use floodsph::bvh::Bvh;
+use floodsph::collision::shapes::{box_query, city, AabbField, TriMesh};
+use floodsph::collision::{
+    Collider, CollisionError, CollisionStats, DistanceCollider, DistanceConfig, FluidSide,
+    IntersectionCollider, IntersectionConfig,
+};
+use floodsph::geometry::{FaceId, Vec3};
+
+const G: Vec3 = Vec3::new(0.0, 0.0, -9.81);
+
+/// Fixed-sequence generator (SplitMix64): tests are reproducible without a dependency.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    fn vec(&mut self, lo: f64, hi: f64) -> Vec3 {
+        Vec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
+    }
+}
+
+/// The unit box tank.
+fn tank() -> (Vec3, Vec3) {
+    (Vec3::zeros(), Vec3::repeat(1.0))
+}
+
+fn tank_mesh() -> TriMesh {
+    let (lo, hi) = tank();
+    let mut m = TriMesh::default();
+    m.add_box(lo, hi, 1, true);
+    assert_eq!(m.triangles.len(), 12);
+    m
+}
+
+/// Support radius of the tests' particles, m.
+const H: f64 = 0.05;
+
+fn distance_config() -> DistanceConfig {
+    DistanceConfig::for_support_radius(H)
+}
+
+/// Kick-drift-kick under `gravity` for `steps`, calling `check` after every step.
+#[allow(clippy::too_many_arguments)]
+fn run(
+    collider: &dyn Collider,
+    x: &mut [Vec3],
+    v: &mut [Vec3],
+    gravity: Vec3,
+    dt: f64,
+    steps: usize,
+    mut check: impl FnMut(usize, &[Vec3], &[Vec3]),
+) -> CollisionStats {
+    let mut total = CollisionStats::default();
+    let mut old = x.to_vec();
+    for step in 0..steps {
+        for vi in v.iter_mut() {
+            *vi += 0.5 * dt * gravity;
+        }
+        old.copy_from_slice(x);
+        for (xi, vi) in x.iter_mut().zip(v.iter()) {
+            *xi += dt * vi;
+        }
+        total = total + collider.resolve(&old, x, v, dt);
+        for vi in v.iter_mut() {
+            *vi += 0.5 * dt * gravity;
+        }
+        check(step, x, v);
+    }
+    total
+}
+
+/// How far `p` is outside the tank (0 inside or on it), m.
+fn outside_tank(p: &Vec3) -> f64 {
+    let (lo, hi) = tank();
+    let (sd, _, _) = box_query(&lo, &hi, p);
+    sd.max(0.0)
+}
+
+/// Hit points are `from + t·seg` in f64 on a unit box: roundoff ~1e-16 m. A particle may lie that
+/// close behind a wall it has not hit yet (a corner resolved over the next steps); anything
+/// beyond 1e-12 m is a real escape.
+const ROUNDOFF: f64 = 1e-12;
+
+fn cloud(n: usize, seed: u64, speed: f64) -> (Vec<Vec3>, Vec<Vec3>) {
+    let mut rng = Rng(seed);
+    let x = (0..n).map(|_| rng.vec(0.1, 0.9)).collect();
+    let v = (0..n).map(|_| rng.vec(-speed, speed)).collect();
+    (x, v)
+}
+
+fn tank_colliders<'a>(field: &'a AabbField) -> Vec<(&'static str, Box<dyn Collider + 'a>)> {
+    let m = tank_mesh();
+    vec![
+        (
+            "distance",
+            Box::new(DistanceCollider::new(field, FluidSide::Inside, distance_config()).unwrap()),
+        ),
+        (
+            "intersection",
+            Box::new(
+                IntersectionCollider::new(
+                    &m.vertices,
+                    &m.triangles,
+                    FluidSide::Inside,
+                    IntersectionConfig::default(),
+                )
+                .unwrap(),
+            ),
+        ),
+    ]
+}
+
+fn tank_field() -> AabbField {
+    let (lo, hi) = tank();
+    // The band must cover d; every point of the tank is within 0.5 m of a wall.
+    AabbField::new(vec![(lo, hi)], 10.0)
+}
+
+#[test]
+fn falling_cloud_never_leaves_the_box_tank() {
+    let field = tank_field();
+    for (name, collider) in tank_colliders(&field) {
+        // Speeds up to 8 m/s with dt = 4 ms: steps up to 0.055 m, above d = 0.05.
+        let (mut x, mut v) = cloud(2000, 7, 8.0);
+        let mut worst: f64 = 0.0;
+        run(
+            collider.as_ref(),
+            &mut x,
+            &mut v,
+            G,
+            4e-3,
+            1500,
+            |_, x, v| {
+                for (p, u) in x.iter().zip(v) {
+                    assert!(
+                        p.iter().chain(u.iter()).all(|c| c.is_finite()),
+                        "{name}: NaN"
+                    );
+                    worst = worst.max(outside_tank(p));
+                }
+            },
+        );
+        assert!(
+            worst <= ROUNDOFF,
+            "{name}: a particle got {worst} m outside"
+        );
+        // After 6 s the cloud has fallen: nobody is stuck up in the air or in a wall.
+        let mean_z = x.iter().map(|p| p.z).sum::<f64>() / x.len() as f64;
+        assert!(mean_z < 0.25, "{name}: mean height {mean_z}");
+    }
+}
+
+#[test]
+fn particles_thrown_into_corners_and_edges_stay_inside() {
+    let field = tank_field();
+    for (name, collider) in tank_colliders(&field) {
+        let mut x = Vec::new();
+        let mut v = Vec::new();
+        let mut rng = Rng(11);
+        // Into the corner where three walls meet, exactly through the vertex (on the diagonal)
+        // and near it; into the (x=0, y=0) edge; from all eight corners.
+        for corner in 0..8 {
+            let c = Vec3::new(
+                (corner & 1) as f64,
+                ((corner >> 1) & 1) as f64,
+                ((corner >> 2) & 1) as f64,
+            );
+            let centre = Vec3::repeat(0.5);
+            let towards = (c - centre).normalize();
+            for k in 0..40 {
+                let start =
+                    c - towards * (0.05 + 0.002 * k as f64) + rng.vec(-0.01, 0.01) * (k % 2) as f64;
+                x.push(start.sup(&Vec3::repeat(0.01)).inf(&Vec3::repeat(0.99)));
+                v.push(towards * rng.range(1.0, 30.0));
+            }
+        }
+        for k in 0..40 {
+            x.push(Vec3::new(0.05, 0.05, 0.1 + 0.02 * k as f64));
+            v.push(Vec3::new(-10.0, -10.0, 0.0) * (1.0 + 0.1 * k as f64));
+        }
+        let mut worst: f64 = 0.0;
+        run(
+            collider.as_ref(),
+            &mut x,
+            &mut v,
+            Vec3::zeros(),
+            2e-3,
+            400,
+            |_, x, v| {
+                for (p, u) in x.iter().zip(v) {
+                    assert!(
+                        p.iter().chain(u.iter()).all(|c| c.is_finite()),
+                        "{name}: NaN"
+                    );
+                    worst = worst.max(outside_tank(p));
+                }
+            },
+        );
+        assert!(
+            worst <= ROUNDOFF,
+            "{name}: a particle got {worst} m outside"
+        );
+    }
+}
+
+/// A slab 1 cm thick (a fifth of h) standing across the x axis, and a jet at it whose steps are
+/// 10 times the slab's thickness.
+#[test]
+fn fast_jet_does_not_cross_a_thin_wall() {
+    let (lo, hi) = (Vec3::new(0.0, -1.0, -1.0), Vec3::new(0.01, 1.0, 1.0));
+    let field = AabbField::new(vec![(lo, hi)], 10.0);
+    let mut mesh = TriMesh::default();
+    mesh.add_box(lo, hi, 3, true);
+    let distance = DistanceCollider::new(&field, FluidSide::Outside, distance_config()).unwrap();
+    let intersection = IntersectionCollider::new(
+        &mesh.vertices,
+        &mesh.triangles,
+        FluidSide::Outside,
+        IntersectionConfig::default(),
+    )
+    .unwrap();
+    let colliders: [(&str, &dyn Collider); 2] =
+        [("distance", &distance), ("intersection", &intersection)];
+    for (name, collider) in colliders {
+        let mut rng = Rng(3);
+        let n = 3000;
+        let mut x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(-0.6, -0.1),
+                    rng.range(-0.5, 0.5),
+                    rng.range(-0.5, 0.5),
+                )
+            })
+            .collect();
+        let mut v: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(15.0, 25.0),
+                    rng.range(-2.0, 2.0),
+                    rng.range(-2.0, 2.0),
+                )
+            })
+            .collect();
+        let dt = 5e-3; // v·dt = 0.075–0.125 m = 7.5–12.5 wall thicknesses
+        let mut crossings = 0usize;
+        let stats = run(
+            collider,
+            &mut x,
+            &mut v,
+            Vec3::zeros(),
+            dt,
+            60,
+            |_, x, _| {
+                for p in x {
+                    // In the slab's shadow (|y|, |z| < 1) nobody may reach x > 0 (inside or beyond).
+                    if p.y.abs() < 1.0 && p.z.abs() < 1.0 && p.x > 0.0 {
+                        crossings += 1;
+                    }
+                }
+            },
+        );
+        assert_eq!(crossings, 0, "{name}: particles crossed the thin wall");
+        // Every particle was turned back by the wall, and the steps did jump across it (the
+        // thin-wall path was exercised, not only the band reflection).
+        assert!(
+            v.iter().all(|u| u.x <= 0.0),
+            "{name}: a particle still moves into the wall"
+        );
+        assert!(
+            stats.crossings > 100,
+            "{name}: only {} crossings caught",
+            stats.crossings
+        );
+    }
+}
+
+#[test]
+fn particles_on_faces_edges_vertices_and_coincident_give_no_nan() {
+    let field = tank_field();
+    for (name, collider) in tank_colliders(&field) {
+        let mut x = vec![
+            Vec3::new(0.5, 0.5, 0.0), // face
+            Vec3::new(0.0, 0.5, 0.0), // edge
+            Vec3::new(0.0, 0.0, 0.0), // vertex
+            Vec3::new(1.0, 1.0, 1.0), // vertex
+            Vec3::new(0.3, 0.3, 0.3), // two particles at one position
+            Vec3::new(0.3, 0.3, 0.3),
+            Vec3::new(0.5, 0.0, 0.5), // face
+        ];
+        let dirs = [
+            Vec3::zeros(),
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(-1.0, -1.0, -1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            Vec3::new(0.0, -3.0, 0.0),
+        ];
+        for speed in [0.0, 1e-300, 1.0, 100.0] {
+            let mut xs = x.clone();
+            let mut v: Vec<Vec3> = dirs.iter().map(|d| d * speed).collect();
+            // The step ends on the feature itself: the old positions are the current ones.
+            let old = xs.clone();
+            collider.resolve(&old, &mut xs, &mut v, 1e-3);
+            // And a step that starts on the feature.
+            let old2 = xs.clone();
+            for (p, u) in xs.iter_mut().zip(&v) {
+                *p += u * 1e-3;
+            }
+            collider.resolve(&old2, &mut xs, &mut v, 1e-3);
+            for (p, u) in xs.iter().zip(&v) {
+                assert!(
+                    p.iter().chain(u.iter()).all(|c| c.is_finite()),
+                    "{name}: NaN"
+                );
+                assert!(outside_tank(p) <= ROUNDOFF, "{name}: {p:?} outside");
+            }
+        }
+        x.clear();
+    }
+}
+
+fn ground_collider() -> IntersectionCollider {
+    let mut m = TriMesh::default();
+    m.add_ground(Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), 0.0, 2);
+    let config = IntersectionConfig {
+        restitution: 0.45,
+        ..IntersectionConfig::default()
+    };
+    IntersectionCollider::new(&m.vertices, &m.triangles, FluidSide::Outside, config).unwrap()
+}
+
+/// Eq 19 by hand: at normal incidence the end point is `d` deep and `r = d / (Δt|v|)`, so the
+/// outgoing normal speed is `c_R · r · |v_n|`.
+#[test]
+fn eq19_outgoing_normal_speed_matches_the_formula() {
+    let c = ground_collider();
+    let dt = 0.1;
+    for (z0, v) in [
+        (0.05, Vec3::new(0.0, 0.0, -1.0)),  // t = 0.5, d = 0.05, r = 0.5
+        (0.09, Vec3::new(0.0, 0.0, -1.0)),  // t = 0.9, d = 0.01, r = 0.1
+        (0.05, Vec3::new(1.0, 0.0, -1.0)),  // oblique
+        (0.01, Vec3::new(-0.3, 0.2, -2.0)), // deep
+    ] {
+        let x0 = Vec3::new(0.1, 0.2, z0);
+        let mut x = [x0 + v * dt];
+        let mut vel = [v];
+        let stats = c.resolve(&[x0], &mut x, &mut vel, dt);
+        let depth = -(x0.z + v.z * dt);
+        let r = (depth / (dt * v.norm())).min(1.0);
+        let expected = Vec3::new(v.x, v.y, 0.45 * r * -v.z);
+        // A handful of f64 operations on O(1) numbers: 1e-12 is far above their roundoff.
+        assert!(
+            (vel[0] - expected).norm() < 1e-12,
+            "{:?} vs {expected:?}",
+            vel[0]
+        );
+        assert!(vel[0].z <= -v.z, "normal speed grew");
+        // Moved back to the intersection point, lifted by the offset.
+        let t = z0 / -(v.z * dt);
+        let hit = x0 + v * dt * t;
+        assert!((x[0].xy() - hit.xy()).norm() < 1e-12);
+        assert!((x[0].z - c.surface_offset()).abs() < 1e-12);
+        assert_eq!((stats.reflected, stats.projected), (1, 1));
+    }
+}
+
+#[test]
+fn reflection_never_increases_the_normal_speed() {
+    let field = AabbField::new(
+        vec![(Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.0, 0.0))],
+        10.0,
+    );
+    let mut rng = Rng(5);
+    for c_r in [0.0, 0.45, 1.0] {
+        let ground = {
+            let mut m = TriMesh::default();
+            m.add_ground(Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), 0.0, 1);
+            let config = IntersectionConfig {
+                restitution: c_r,
+                ..IntersectionConfig::default()
+            };
+            IntersectionCollider::new(&m.vertices, &m.triangles, FluidSide::Outside, config)
+                .unwrap()
+        };
+        let config = DistanceConfig {
+            restitution: c_r,
+            push_out_gain: 0.0, // the reflection alone
+            ..distance_config()
+        };
+        let distance = DistanceCollider::new(&field, FluidSide::Outside, config).unwrap();
+        for _ in 0..2000 {
+            let x0 = Vec3::new(
+                rng.range(-0.5, 0.5),
+                rng.range(-0.5, 0.5),
+                rng.range(0.0, 0.04),
+            );
+            let v = Vec3::new(
+                rng.range(-5.0, 5.0),
+                rng.range(-5.0, 5.0),
+                rng.range(-5.0, -0.01),
+            );
+            let dt = rng.range(1e-4, 2e-2);
+            for collider in [&ground as &dyn Collider, &distance] {
+                let mut x = [x0 + v * dt];
+                let mut vel = [v];
+                collider.resolve(&[x0], &mut x, &mut vel, dt);
+                // The intersection method acts on hits only; the distance method on all of these
+                // (they end within d of the ground).
+                if std::ptr::eq(
+                    collider as *const dyn Collider as *const u8,
+                    &ground as *const _ as *const u8,
+                ) && x0.z + v.z * dt > 0.0
+                {
+                    assert_eq!(vel[0], v, "no hit, yet the velocity changed");
+                    continue;
+                }
+                assert!(
+                    vel[0].z <= -v.z * c_r + 1e-12,
+                    "normal speed {} from {}",
+                    vel[0].z,
+                    v.z
+                );
+                assert!(vel[0].z >= 0.0, "still moving into the ground");
+                assert!((vel[0].xy() - v.xy()).norm() < 1e-12, "tangential changed");
+            }
+        }
+    }
+}
+
+/// Fig 1: the distance method keeps the tangential velocity and scales the reversed normal one by
+/// c_R, so `tan φ_r = tan φ_i / c_R` (a larger angle of reflection).
+#[test]
+fn distance_reflection_has_a_larger_angle_of_reflection() {
+    let field = AabbField::new(
+        vec![(Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.0, 0.0))],
+        10.0,
+    );
+    let config = DistanceConfig {
+        push_out_gain: 0.0,
+        ..distance_config()
+    };
+    let c = DistanceCollider::new(&field, FluidSide::Outside, config).unwrap();
+    let x0 = Vec3::new(0.0, 0.0, 0.5 * H);
+    let v = Vec3::new(1.0, 0.0, -1.0); // φ_i = 45°
+    let mut x = [x0 + v * 1e-4];
+    let mut vel = [v];
+    let stats = c.resolve(&[x0], &mut x, &mut vel, 1e-4);
+    let tan_r = vel[0].x / vel[0].z;
+    assert!((tan_r - 1.0 / 0.45).abs() < 1e-12, "tan φ_r = {tan_r}");
+    assert_eq!((stats.reflected, stats.pushed_out), (1, 0));
+}
+
+/// Eq 20 by hand: a particle at rest at `dist < d` receives exactly `c (2d − dist)` along n.
+#[test]
+fn eq20_push_out_adds_the_documented_kick() {
+    let field = tank_field();
+    let config = distance_config();
+    let c = DistanceCollider::new(&field, FluidSide::Inside, config).unwrap();
+    let x0 = Vec3::new(0.5, 0.5, 0.3 * H);
+    let mut x = [x0];
+    let mut v = [Vec3::zeros()];
+    c.resolve(&[x0], &mut x, &mut v, 1e-3);
+    let kick = config.push_out_gain * (2.0 * H - 0.3 * H);
+    assert!(
+        (v[0] - Vec3::new(0.0, 0.0, kick)).norm() < 1e-12,
+        "{:?}",
+        v[0]
+    );
+}
+
+/// The default push-out keeps a resting layer hovering near `d` (module docs: lift d/200 per
+/// kick), at two time steps a factor 10 apart.
+#[test]
+fn resting_layer_hovers_near_d_and_stays_calm() {
+    let field = tank_field();
+    let c = DistanceCollider::new(&field, FluidSide::Inside, distance_config()).unwrap();
+    for dt in [1e-3, 1e-4] {
+        let mut rng = Rng(9);
+        let n = 400;
+        let mut x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(0.2, 0.8),
+                    rng.range(0.2, 0.8),
+                    rng.range(0.9 * H, 3.0 * H),
+                )
+            })
+            .collect();
+        let mut v = vec![Vec3::zeros(); n];
+        // Released from rest between 0.9 d and 3 d: they fall into the band and bounce, the
+        // bounces decaying with c_R; measure the last second. (A particle released deep in the
+        // band is first thrown up hard: the push-out acts once per pass, so its acceleration
+        // scales as 1/Δt, up to 6.5 m/s from d/2 at Δt = 1e-4 s; see distance.rs.)
+        let steps = (3.0 / dt) as usize;
+        let settle = (2.0 / dt) as usize;
+        let (mut lo, mut hi, mut vmax) = (f64::INFINITY, 0.0f64, 0.0f64);
+        run(&c, &mut x, &mut v, G, dt, steps, |step, x, v| {
+            if step >= settle {
+                for (p, u) in x.iter().zip(v) {
+                    lo = lo.min(p.z);
+                    hi = hi.max(p.z);
+                    vmax = vmax.max(u.norm());
+                }
+            }
+        });
+        // Steady hover (module docs of distance.rs): a particle leaves the band at w and comes
+        // back at w; in the band it is reflected to c_R·w and pushed by ≈ c·d per pass over a
+        // penetration ≈ w·Δt, i.e. accelerated by c·d/Δt: w² = c_R² w² + 2 c d w, so
+        // w = 2cd / (1 − c_R²), lift w²/(2g) above d. 25 % margin on w for the discreteness
+        // (the kick per pass is c(2d − dist), slightly above c·d; the first bounces are over).
+        let cfg = distance_config();
+        let w = 2.0 * cfg.push_out_gain * H / (1.0 - cfg.restitution.powi(2));
+        let bound = 1.25 * w + 9.81 * dt;
+        eprintln!("dt {dt}: z in [{lo}, {hi}], vmax {vmax}, w {w}");
+        assert!(vmax <= bound, "dt {dt}: speed {vmax} above {bound}");
+        let lift = bound * bound / (2.0 * 9.81);
+        assert!(hi <= H + lift, "dt {dt}: rises to {hi}, above d + {lift}");
+        // Penetration into the band: a few steps at speed ≤ bound.
+        assert!(lo >= H - 5.0 * bound * dt, "dt {dt}: dips to {lo}");
+    }
+}
+
+#[test]
+fn city_rain_stays_out_of_buildings_and_ground() {
+    let scene = city(100.0, 9, 4, 2);
+    let field = AabbField::new(scene.boxes.clone(), 1e3);
+    let distance = DistanceCollider::new(
+        &field,
+        FluidSide::Outside,
+        DistanceConfig::for_support_radius(0.5),
+    )
+    .unwrap();
+    let intersection = IntersectionCollider::new(
+        &scene.mesh.vertices,
+        &scene.mesh.triangles,
+        FluidSide::Outside,
+        IntersectionConfig::default(),
+    )
+    .unwrap();
+    let colliders: [(&str, &dyn Collider); 2] =
+        [("distance", &distance), ("intersection", &intersection)];
+    for (name, collider) in colliders {
+        let mut rng = Rng(21);
+        let n = 3000;
+        // Rain released in the air, not inside a building.
+        let mut x: Vec<Vec3> = Vec::with_capacity(n);
+        while x.len() < n {
+            let p = Vec3::new(
+                rng.range(-45.0, 45.0),
+                rng.range(-45.0, 45.0),
+                rng.range(1.0, 40.0),
+            );
+            if scene.boxes[1..]
+                .iter()
+                .all(|(lo, hi)| box_query(lo, hi, &p).0 > 0.0)
+            {
+                x.push(p);
+            }
+        }
+        let mut v: Vec<Vec3> = (0..n).map(|_| rng.vec(-10.0, 10.0)).collect();
+        run(collider, &mut x, &mut v, G, 5e-3, 600, |step, x, _| {
+            for p in x {
+                if p.x.abs() < 50.0 && p.y.abs() < 50.0 {
+                    assert!(
+                        p.z >= -ROUNDOFF * 100.0,
+                        "{name} step {step}: below ground {p:?}"
+                    );
+                }
+                for (lo, hi) in &scene.boxes[1..] {
+                    let (sd, _, _) = box_query(lo, hi, p);
+                    // City coordinates are ~100 m: roundoff ~1e-14 m; 1e-10 m is an escape.
+                    assert!(sd >= -1e-10, "{name} step {step}: inside a building {p:?}");
+                }
+            }
+        });
+    }
+}
+
+#[test]
+fn bvh_agrees_with_brute_force_on_random_segments() {
+    let scene = city(100.0, 16, 12, 3);
+    let mut mesh = scene.mesh;
+    mesh.add_box(
+        Vec3::new(-5.0, -5.0, 0.0),
+        Vec3::new(5.0, 5.0, 5.0),
+        1,
+        true,
+    );
+    let bvh = Bvh::build(&mesh.vertices, &mesh.triangles).unwrap();
+    assert!(bvh.triangle_count() > 1000);
+    let mut rng = Rng(1);
+    let mut hits = 0;
+    for k in 0..20_000 {
+        let a = Vec3::new(
+            rng.range(-55.0, 55.0),
+            rng.range(-55.0, 55.0),
+            rng.range(-5.0, 35.0),
+        );
+        let mut d = rng.vec(-1.0, 1.0) * rng.range(0.1, 60.0);
+        // A share of segments aimed exactly at mesh vertices (edges and corners of triangles).
+        if k % 4 == 0 {
+            let target = mesh.vertices[(rng.next() * mesh.vertices.len() as f64) as usize];
+            d = (target - a) * 1.5;
+        }
+        if k % 7 == 0 {
+            d.z = 0.0; // parallel to the ground and roofs
+        }
+        let entering = |n: &Vec3| d.dot(n) < 0.0;
+        for (t_min, accept) in [(0.0, false), (-0.01, true)] {
+            let (fast, slow) = if accept {
+                (
+                    bvh.first_hit(&a, &d, t_min, 1.0, entering),
+                    bvh.first_hit_brute_force(&a, &d, t_min, 1.0, entering),
+                )
+            } else {
+                (
+                    bvh.first_hit(&a, &d, t_min, 1.0, |_| true),
+                    bvh.first_hit_brute_force(&a, &d, t_min, 1.0, |_| true),
+                )
+            };
+            // Same primitive and tie rule on both sides: the answers must be identical.
+            assert_eq!(fast, slow, "segment {k}: {a:?} + t {d:?}");
+            hits += fast.is_some() as usize;
+        }
+    }
+    assert!(hits > 5000, "too few hits ({hits}) to test anything");
+}
+
+#[test]
+fn results_are_identical_with_one_and_two_threads() {
+    let field = tank_field();
+    for (name, collider) in tank_colliders(&field) {
+        let simulate = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let (mut x, mut v) = cloud(3000, 17, 6.0);
+                run(
+                    collider.as_ref(),
+                    &mut x,
+                    &mut v,
+                    G,
+                    3e-3,
+                    300,
+                    |_, _, _| {},
+                );
+                let stats = {
+                    let old = x.clone();
+                    let mut x2 = x.clone();
+                    for (p, u) in x2.iter_mut().zip(&v) {
+                        *p += u * 3e-3;
+                    }
+                    collider.resolve(&old, &mut x2, &mut v, 3e-3)
+                };
+                (x, v, stats)
+            })
+        };
+        let (x1, v1, s1) = simulate(1);
+        let (x2, v2, s2) = simulate(2);
+        let bits = |a: &[Vec3]| {
+            a.iter()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&x1), bits(&x2), "{name}: positions differ");
+        assert_eq!(bits(&v1), bits(&v2), "{name}: velocities differ");
+        assert_eq!(s1, s2, "{name}: stats differ");
+    }
+}
+
+#[test]
+fn bad_parameters_and_meshes_are_refused() {
+    let field = tank_field();
+    let bad = DistanceConfig {
+        restitution: 1.5,
+        ..distance_config()
+    };
+    let err = DistanceCollider::new(&field, FluidSide::Inside, bad)
+        .err()
+        .unwrap();
+    assert!(matches!(
+        err,
+        CollisionError::InvalidParameter {
+            name: "restitution",
+            ..
+        }
+    ));
+    assert_eq!(
+        err.to_string(),
+        "collision parameter `restitution` is 1.5; expected in [0, 1]"
+    );
+    let m = tank_mesh();
+    let mut tris = m.triangles.clone();
+    tris[3][1] = 99;
+    let err = IntersectionCollider::new(
+        &m.vertices,
+        &tris,
+        FluidSide::Inside,
+        IntersectionConfig::default(),
+    )
+    .err()
+    .unwrap();
+    assert_eq!(
+        floodsph::cli::chain(&err),
+        "building the collision mesh: triangle 3 refers to vertex 99, but the mesh has 24 vertices"
+    );
+    let _ = FaceId(0);
+}
