@@ -5,7 +5,7 @@
 //! under gravity, with the collider called after each drift as the solver does.
 
 use floodsph::bvh::Bvh;
-use floodsph::collision::shapes::{box_query, city, AabbField, TriMesh};
+use floodsph::collision::shapes::{box_query, city, AabbField, MeshField, TriMesh};
 use floodsph::collision::{
     Collider, CollisionError, CollisionStats, DistanceCollider, DistanceConfig, FluidSide,
     IntersectionCollider, IntersectionConfig,
@@ -101,12 +101,24 @@ fn cloud(n: usize, seed: u64, speed: f64) -> (Vec<Vec3>, Vec<Vec3>) {
     (x, v)
 }
 
-fn tank_colliders<'a>(field: &'a AabbField) -> Vec<(&'static str, Box<dyn Collider + 'a>)> {
+/// The three colliders of the tank: the distance method over the exact box field and over the
+/// brute-force field of the 12-triangle mesh (pseudonormals at edges and vertices, as the grid
+/// answers), and the intersection method over the mesh.
+fn tank_colliders<'a>(
+    field: &'a AabbField,
+    mesh_field: &'a MeshField,
+) -> Vec<(&'static str, Box<dyn Collider + 'a>)> {
     let m = tank_mesh();
     vec![
         (
             "distance",
             Box::new(DistanceCollider::new(field, FluidSide::Inside, distance_config()).unwrap()),
+        ),
+        (
+            "distance/mesh",
+            Box::new(
+                DistanceCollider::new(mesh_field, FluidSide::Inside, distance_config()).unwrap(),
+            ),
         ),
         (
             "intersection",
@@ -131,8 +143,8 @@ fn tank_field() -> AabbField {
 
 #[test]
 fn falling_cloud_never_leaves_the_box_tank() {
-    let field = tank_field();
-    for (name, collider) in tank_colliders(&field) {
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    for (name, collider) in tank_colliders(&field, &mesh_field) {
         // Speeds up to 8 m/s with dt = 4 ms: steps up to 0.055 m, above d = 0.05.
         let (mut x, mut v) = cloud(2000, 7, 8.0);
         let mut worst: f64 = 0.0;
@@ -165,8 +177,8 @@ fn falling_cloud_never_leaves_the_box_tank() {
 
 #[test]
 fn particles_thrown_into_corners_and_edges_stay_inside() {
-    let field = tank_field();
-    for (name, collider) in tank_colliders(&field) {
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = Vec::new();
         let mut v = Vec::new();
         let mut rng = Rng(11);
@@ -225,6 +237,9 @@ fn fast_jet_does_not_cross_a_thin_wall() {
     let mut mesh = TriMesh::default();
     mesh.add_box(lo, hi, 3, true);
     let distance = DistanceCollider::new(&field, FluidSide::Outside, distance_config()).unwrap();
+    let mesh_field = MeshField::new(&mesh, 10.0);
+    let distance_mesh =
+        DistanceCollider::new(&mesh_field, FluidSide::Outside, distance_config()).unwrap();
     let intersection = IntersectionCollider::new(
         &mesh.vertices,
         &mesh.triangles,
@@ -232,8 +247,11 @@ fn fast_jet_does_not_cross_a_thin_wall() {
         IntersectionConfig::default(),
     )
     .unwrap();
-    let colliders: [(&str, &dyn Collider); 2] =
-        [("distance", &distance), ("intersection", &intersection)];
+    let colliders: [(&str, &dyn Collider); 3] = [
+        ("distance", &distance),
+        ("distance/mesh", &distance_mesh),
+        ("intersection", &intersection),
+    ];
     for (name, collider) in colliders {
         let mut rng = Rng(3);
         let n = 3000;
@@ -290,8 +308,8 @@ fn fast_jet_does_not_cross_a_thin_wall() {
 
 #[test]
 fn particles_on_faces_edges_vertices_and_coincident_give_no_nan() {
-    let field = tank_field();
-    for (name, collider) in tank_colliders(&field) {
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = vec![
             Vec3::new(0.5, 0.5, 0.0), // face
             Vec3::new(0.0, 0.5, 0.0), // edge
@@ -643,8 +661,8 @@ fn bvh_agrees_with_brute_force_on_random_segments() {
 
 #[test]
 fn results_are_identical_with_one_and_two_threads() {
-    let field = tank_field();
-    for (name, collider) in tank_colliders(&field) {
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    for (name, collider) in tank_colliders(&field, &mesh_field) {
         let simulate = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)

@@ -225,6 +225,152 @@ impl SurfaceField for AabbField {
     }
 }
 
+/// Exact distance field of a triangle mesh by brute force (every face per query, O(faces)): the
+/// reference [`SurfaceField`] of the tests, and of the nearest-face grid's. Closest point by
+/// Voronoi regions of the triangle (face, edge or vertex); normal and sign from the
+/// angle-weighted pseudonormal of that feature (Bærentzen & Aanæs 2005), which gives the right
+/// sign for any point near a closed, consistently wound mesh. Vertices are welded by exact
+/// coordinates first, so meshes with per-face vertex copies (as [`TriMesh::add_box`] makes) get
+/// the right edge and vertex normals. Ties go to the lowest face id.
+#[derive(Clone, Debug)]
+pub struct MeshField {
+    faces: Vec<MeshFace>,
+    band: f64,
+}
+
+#[derive(Clone, Debug)]
+struct MeshFace {
+    p: [Vec3; 3],
+    /// Pseudonormals: the face, its edges (01, 12, 20), its vertices.
+    face: Vec3,
+    edges: [Vec3; 3],
+    vertices: [Vec3; 3],
+}
+
+enum Feature {
+    Face,
+    Edge(usize),
+    Vertex(usize),
+}
+
+impl MeshField {
+    /// Panics on an index out of range (test helper: meshes here are generated).
+    pub fn new(mesh: &TriMesh, band: f64) -> Self {
+        use std::collections::HashMap;
+        let key = |v: &Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        let mut weld: HashMap<[u64; 3], usize> = HashMap::new();
+        let ids: Vec<usize> = mesh
+            .vertices
+            .iter()
+            .map(|v| {
+                let n = weld.len();
+                *weld.entry(key(v)).or_insert(n)
+            })
+            .collect();
+        let mut vertex_n = vec![Vec3::zeros(); weld.len()];
+        let mut edge_n: HashMap<(usize, usize), Vec3> = HashMap::new();
+        let mut normals = Vec::with_capacity(mesh.triangles.len());
+        for t in &mesh.triangles {
+            let p = t.map(|i| mesh.vertices[i as usize]);
+            let n = (p[1] - p[0]).cross(&(p[2] - p[0])).normalize();
+            normals.push(n);
+            for k in 0..3 {
+                let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
+                let angle = (b - a).angle(&(c - a));
+                vertex_n[ids[t[k] as usize]] += angle * n;
+                let (i, j) = (ids[t[k] as usize], ids[t[(k + 1) % 3] as usize]);
+                *edge_n.entry((i.min(j), i.max(j))).or_insert(Vec3::zeros()) += n;
+            }
+        }
+        let faces = mesh
+            .triangles
+            .iter()
+            .zip(&normals)
+            .map(|(t, n)| {
+                let w = t.map(|i| ids[i as usize]);
+                MeshFace {
+                    p: t.map(|i| mesh.vertices[i as usize]),
+                    face: *n,
+                    edges: [0, 1, 2].map(|k| {
+                        let (i, j) = (w[k], w[(k + 1) % 3]);
+                        edge_n[&(i.min(j), i.max(j))].normalize()
+                    }),
+                    vertices: w.map(|i| vertex_n[i].normalize()),
+                }
+            })
+            .collect();
+        MeshField { faces, band }
+    }
+}
+
+/// Closest point of triangle `p` to `x` and the feature it lies on (Ericson, Real-Time Collision
+/// Detection, 5.1.5).
+fn closest_on_triangle(x: &Vec3, p: &[Vec3; 3]) -> (Vec3, Feature) {
+    let (a, b, c) = (p[0], p[1], p[2]);
+    let (ab, ac, ap) = (b - a, c - a, x - a);
+    let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Vertex(0));
+    }
+    let bp = x - b;
+    let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return (a + ab * (d1 / (d1 - d3)), Feature::Edge(0));
+    }
+    let cp = x - c;
+    let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return (a + ac * (d2 / (d2 - d6)), Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Feature::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    (a + ab * (vb * denom) + ac * (vc * denom), Feature::Face)
+}
+
+impl SurfaceField for MeshField {
+    fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
+        let mut best: Option<(f64, usize, Vec3, Vec3)> = None;
+        for (i, f) in self.faces.iter().enumerate() {
+            let (cp, feature) = closest_on_triangle(point, &f.p);
+            let d2 = (point - cp).norm_squared();
+            if best.is_none_or(|(b, ..)| d2 < b) {
+                let n = match feature {
+                    Feature::Face => f.face,
+                    Feature::Edge(k) => f.edges[k],
+                    Feature::Vertex(k) => f.vertices[k],
+                };
+                best = Some((d2, i, cp, n));
+            }
+        }
+        let (d2, i, cp, n) = best?;
+        let distance = d2.sqrt();
+        let sign = if (point - cp).dot(&n) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        (distance <= self.band).then_some(SurfaceQuery {
+            distance,
+            signed_distance: sign * distance,
+            normal: n,
+            closest_point: cp,
+            face: FaceId(i as u32),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -241,6 +387,33 @@ mod tests {
             flux += ((a + b + c) / 3.0).dot(&(b - a).cross(&(c - a))) * 0.5;
         }
         assert!((flux - 3.0 * 6.0).abs() < 1e-12, "flux {flux}");
+    }
+
+    #[test]
+    fn mesh_field_matches_box_field() {
+        let (lo, hi) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 2.0, 0.5));
+        let mut m = TriMesh::default();
+        m.add_box(lo, hi, 2, true);
+        let mesh = MeshField::new(&m, 100.0);
+        let exact = AabbField::new(vec![(lo, hi)], 100.0);
+        let mut s = 1u64;
+        for _ in 0..5000 {
+            let mut r = || {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let p = Vec3::new(3.0 * r() - 1.0, 4.0 * r() - 1.0, 2.5 * r() - 1.0);
+            let (a, b) = (mesh.query(&p).unwrap(), exact.query(&p).unwrap());
+            // Same distance and sign to roundoff (1e-12 on O(1) coordinates); the normal agrees
+            // wherever the closest point is unique (off the medial surface inside).
+            assert!(
+                (a.signed_distance - b.signed_distance).abs() < 1e-12,
+                "{p:?}"
+            );
+            assert!((a.closest_point - b.closest_point).norm() < 1e-9 || b.signed_distance < 0.0);
+        }
     }
 
     #[test]
