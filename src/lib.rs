@@ -15,4 +15,5 @@ pub mod collision;
 pub mod geometry;
 pub mod particles;
 pub mod progress;
+pub mod scene;
 pub mod surface_mesh;

@@ -1,0 +1,581 @@
+//! From the scene file's text to a resolved [`Scene`]: parse, derive defaults, check ranges.
+//!
+//! Why it exists: every value the run uses is decided here, once, with its default documented
+//! in `docs/scene.md`:
+//! - `physics.support_radius` = 2 × `particle_spacing` (about 33 neighbours in the poly6 support
+//!   of a cubic lattice);
+//! - Tait `speed_of_sound` c = 10 × sqrt(2 |g| H), H the height of the fluid column (highest
+//!   block top minus lowest block bottom): the fastest flow is about sqrt(2 g H), and a Mach
+//!   number of 0.1 keeps the density error near (v/c)² = 1%;
+//! - `linear` `stiffness` = c² with that same c (dp/dρ = c²);
+//! - adaptive time stepping by CFL 0.4 and force factor 0.25 (Monaghan 1992), at most one frame
+//!   interval;
+//! - collision distance d = h (METHOD.md section 3), c_R = 0.45, push-out c = sqrt(|g| / d) (the
+//!   push-out speed at distance d, c·d = sqrt(g d), is the speed gained by falling through d/2);
+//! - grid cell = h / 2, grid band = 2 d.
+//!
+//! Each check names the full dotted key and what was expected, on one line.
+
+use std::path::{Path, PathBuf};
+
+use super::locate;
+use super::schema::{
+    BoxFile, EquationOfStateFile, EquationOfStateKind, ModelFile, PhysicsFile, SceneFile,
+    TimeSteppingFile, TimeSteppingKind,
+};
+use super::{
+    frame_count, lattice, Aabb, Collision, CollisionMethod, Column, EquationOfState, Model,
+    NeighbourMethod, Output, Physics, Scene, SceneError, SurfaceTension, TimeStepping, UpAxis,
+    MAX_FRAMES,
+};
+
+/// Water at 20 °C.
+const WATER_DENSITY: f64 = 1000.0;
+const WATER_VISCOSITY: f64 = 1.0e-3;
+const WATER_SURFACE_TENSION: f64 = 0.0728;
+const STANDARD_GRAVITY: f64 = 9.81;
+
+pub(crate) fn parse(text: &str, file: &Path) -> Result<Scene> {
+    let raw: SceneFile = toml::from_str(text).map_err(|error| {
+        let span = error.span();
+        let key = span.as_ref().and_then(|s| locate::key_at(text, s));
+        let mut message = error.message().to_string();
+        // toml's message for a named choice given as a number or a boolean does not list
+        // the choices.
+        if message.starts_with("wanted string") {
+            if let Some(names) = key.as_deref().and_then(choices) {
+                message = format!("expected one of {names} (a string)");
+            }
+        }
+        SceneError::Invalid {
+            file: file.to_path_buf(),
+            line: span.as_ref().map(|s| locate::line_of_offset(text, s.start)),
+            key,
+            message,
+        }
+    })?;
+    let checker = Checker { text, file };
+    let directory = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    resolve(raw, &checker, directory)
+}
+
+/// The names a choice key accepts (for toml's errors that do not list them).
+fn choices(key: &str) -> Option<&'static str> {
+    Some(match key {
+        "physics.equation_of_state.kind" => "`linear`, `tait`",
+        "time_stepping.method" => "`fixed`, `adaptive`",
+        "model.up_axis" => "`y`, `z`",
+        "model.fluid_side" => "`outside`, `inside`",
+        "collision.method" => "`distance`, `intersection`",
+        "neighbour_search.method" => "`cell-index`, `hash`, `grid`, `all-pairs`",
+        _ if key.starts_with("output.columns") => {
+            "`frame`, `time`, `id`, `x`, `y`, `z`, `vx`, `vy`, `vz`, `density`, `pressure`"
+        }
+        _ => return None,
+    })
+}
+
+struct Checker<'a> {
+    text: &'a str,
+    file: &'a Path,
+}
+
+type Result<T> = std::result::Result<T, SceneError>;
+
+impl Checker<'_> {
+    fn fail(&self, key: &str, message: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            file: self.file.to_path_buf(),
+            line: locate::line_of_key(self.text, key),
+            key: Some(key.to_string()),
+            message: message.into(),
+        }
+    }
+
+    fn finite(&self, key: &str, value: f64, unit: &str) -> Result<f64> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.fail(
+                key,
+                format!("expected a finite number ({unit}), got {value}"),
+            ))
+        }
+    }
+
+    fn positive(&self, key: &str, value: f64, unit: &str) -> Result<f64> {
+        if value.is_finite() && value > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.fail(
+                key,
+                format!("expected a positive number ({unit}), got {value}"),
+            ))
+        }
+    }
+
+    fn non_negative(&self, key: &str, value: f64, unit: &str) -> Result<f64> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(self.fail(key, format!("expected a number >= 0 ({unit}), got {value}")))
+        }
+    }
+
+    fn within(&self, key: &str, value: f64, low: f64, high: f64, open_low: bool) -> Result<f64> {
+        let above = if open_low { value > low } else { value >= low };
+        if value.is_finite() && above && value <= high {
+            Ok(value)
+        } else {
+            let bracket = if open_low { '(' } else { '[' };
+            Err(self.fail(
+                key,
+                format!("expected a number in {bracket}{low}, {high}], got {value}"),
+            ))
+        }
+    }
+
+    /// A key that the chosen method does not use: an error, so that no setting is silently
+    /// ignored.
+    fn unused(&self, key: &str, value: Option<f64>, reason: &str) -> Result<()> {
+        match value {
+            Some(_) => Err(self.fail(key, format!("not used {reason}: remove it"))),
+            None => Ok(()),
+        }
+    }
+
+    fn aabb(&self, key: &str, raw: &BoxFile) -> Result<Aabb> {
+        for axis in 0..3 {
+            self.finite(&format!("{key}.min"), raw.min[axis], "m")?;
+            self.finite(&format!("{key}.max"), raw.max[axis], "m")?;
+            if raw.min[axis] >= raw.max[axis] {
+                return Err(self.fail(
+                    &format!("{key}.max"),
+                    format!(
+                        "expected max > min on every axis, got {} <= {} on {}",
+                        raw.max[axis],
+                        raw.min[axis],
+                        ["x", "y", "z"][axis]
+                    ),
+                ));
+            }
+        }
+        Ok(Aabb {
+            min: raw.min,
+            max: raw.max,
+        })
+    }
+}
+
+fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Scene> {
+    let simulation = &raw.simulation;
+    let duration = check.positive("simulation.duration", simulation.duration, "s")?;
+    let fps = check.positive("simulation.fps", simulation.fps, "frames per second")?;
+    let frames = frame_count(duration, fps);
+    if frames > MAX_FRAMES {
+        return Err(check.fail(
+            "simulation.fps",
+            format!(
+                "duration × fps asks for {frames} frames; at most {MAX_FRAMES} are written \
+                 (six-digit frame file names)"
+            ),
+        ));
+    }
+    let spacing = check.positive(
+        "simulation.particle_spacing",
+        simulation.particle_spacing,
+        "m",
+    )?;
+
+    let domain = check.aabb("domain", &raw.domain)?;
+    if raw.fluid.is_empty() {
+        return Err(check.fail(
+            "fluid",
+            "the scene has no fluid: add at least one [[fluid]] block with min and max",
+        ));
+    }
+    let mut fluid = Vec::with_capacity(raw.fluid.len());
+    for (index, block) in raw.fluid.iter().enumerate() {
+        let key = format!("fluid[{index}]");
+        let block = check.aabb(&key, block)?;
+        for axis in 0..3 {
+            if block.min[axis] < domain.min[axis] || block.max[axis] > domain.max[axis] {
+                return Err(check.fail(
+                    &key,
+                    format!(
+                        "expected the block inside the domain {:?}..{:?}, got {:?}..{:?}",
+                        domain.min, domain.max, block.min, block.max
+                    ),
+                ));
+            }
+        }
+        fluid.push(block);
+    }
+
+    let physics = resolve_physics(&raw.physics, check, spacing, &fluid)?;
+    let frame_interval = 1.0 / fps;
+    let time_stepping = resolve_time_stepping(&raw.time_stepping, check, frame_interval)?;
+
+    let (model, collision) = match raw.model {
+        Some(model) => {
+            let collision = resolve_collision(&raw.collision, check, &physics)?;
+            let model = resolve_model(model, check, &directory, &physics, &collision)?;
+            (Some(model), Some(collision))
+        }
+        None => {
+            let c = &raw.collision;
+            if c.method.is_some()
+                || c.restitution.is_some()
+                || c.push_out.is_some()
+                || c.distance.is_some()
+            {
+                return Err(check.fail(
+                    "collision",
+                    "the scene has no [model] to collide with: add one or remove [collision]",
+                ));
+            }
+            (None, None)
+        }
+    };
+
+    let output = resolve_output(raw.output.columns, check)?;
+
+    let scene = Scene {
+        duration,
+        fps,
+        particle_spacing: spacing,
+        domain,
+        fluid,
+        physics,
+        time_stepping,
+        model,
+        collision,
+        neighbour_search: raw
+            .neighbour_search
+            .method
+            .unwrap_or(NeighbourMethod::CellIndex),
+        output,
+        directory,
+    };
+    for (index, _) in scene.fluid.iter().enumerate() {
+        if lattice::block_count(&scene, index) == 0 {
+            return Err(check.fail(
+                &format!("fluid[{index}]"),
+                format!(
+                    "the block holds no lattice site at particle_spacing {spacing} m: make it at \
+                     least one spacing thick on every axis"
+                ),
+            ));
+        }
+    }
+    let count = scene.particle_count();
+    if count > u32::MAX as u64 {
+        return Err(check.fail(
+            "simulation.particle_spacing",
+            format!(
+                "the fluid blocks hold {count} particles; ids are 32-bit (at most {})",
+                u32::MAX
+            ),
+        ));
+    }
+    Ok(scene)
+}
+
+fn resolve_physics(
+    raw: &PhysicsFile,
+    check: &Checker<'_>,
+    spacing: f64,
+    fluid: &[Aabb],
+) -> Result<Physics> {
+    let rest_density = match raw.rest_density {
+        Some(value) => check.positive("physics.rest_density", value, "kg/m³")?,
+        None => WATER_DENSITY,
+    };
+    let support_radius = match raw.support_radius {
+        Some(value) => check.positive("physics.support_radius", value, "m")?,
+        None => 2.0 * spacing,
+    };
+    if support_radius <= spacing {
+        return Err(check.fail(
+            "physics.support_radius",
+            format!(
+                "expected more than simulation.particle_spacing ({spacing} m), got \
+                 {support_radius} m: particles would have no neighbours"
+            ),
+        ));
+    }
+    let viscosity = match raw.viscosity {
+        Some(value) => check.non_negative("physics.viscosity", value, "Pa·s")?,
+        None => WATER_VISCOSITY,
+    };
+    let artificial_viscosity = match raw.artificial_viscosity {
+        Some(value) => {
+            check.non_negative("physics.artificial_viscosity", value, "Monaghan alpha")?
+        }
+        None => 0.05,
+    };
+    let gravity = match raw.gravity {
+        Some(g) => {
+            for value in g {
+                check.finite("physics.gravity", value, "m/s²")?;
+            }
+            g
+        }
+        None => [0.0, 0.0, -STANDARD_GRAVITY],
+    };
+    let g = (gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2]).sqrt();
+    let equation_of_state = resolve_equation_of_state(&raw.equation_of_state, check, g, fluid)?;
+    let surface_tension = match &raw.surface_tension {
+        None => None,
+        Some(st) => Some(SurfaceTension {
+            coefficient: match st.coefficient {
+                Some(value) => {
+                    check.non_negative("physics.surface_tension.coefficient", value, "N/m")?
+                }
+                None => WATER_SURFACE_TENSION,
+            },
+            threshold: match st.threshold {
+                Some(value) => check.positive("physics.surface_tension.threshold", value, "1/m")?,
+                // The colour field falls from 1 to 0 over about one support radius at a free
+                // surface (|∇c| ≈ 1/h there) and is flat inside (|∇c| ≈ 0): half of 1/h
+                // separates the two.
+                None => 0.5 / support_radius,
+            },
+        }),
+    };
+    Ok(Physics {
+        rest_density,
+        particle_mass: rest_density * spacing * spacing * spacing,
+        support_radius,
+        viscosity,
+        artificial_viscosity,
+        gravity,
+        equation_of_state,
+        surface_tension,
+    })
+}
+
+fn resolve_equation_of_state(
+    raw: &EquationOfStateFile,
+    check: &Checker<'_>,
+    g: f64,
+    fluid: &[Aabb],
+) -> Result<EquationOfState> {
+    const KEY: &str = "physics.equation_of_state";
+    let height = fluid.iter().map(|b| b.max[2]).fold(f64::MIN, f64::max)
+        - fluid.iter().map(|b| b.min[2]).fold(f64::MAX, f64::min);
+    let derived_speed = |key: &str| -> Result<f64> {
+        let c = 10.0 * (2.0 * g * height).sqrt();
+        if c > 0.0 && c.is_finite() {
+            Ok(c)
+        } else {
+            Err(check.fail(
+                key,
+                "cannot be derived (it scales with sqrt(|gravity| × fluid height), which is 0): \
+                 set it",
+            ))
+        }
+    };
+    match raw.kind {
+        EquationOfStateKind::Linear => {
+            check.unused(
+                &format!("{KEY}.speed_of_sound"),
+                raw.speed_of_sound,
+                "by kind = \"linear\" (set stiffness)",
+            )?;
+            check.unused(&format!("{KEY}.gamma"), raw.gamma, "by kind = \"linear\"")?;
+            let key = format!("{KEY}.stiffness");
+            let stiffness = match raw.stiffness {
+                Some(value) => check.positive(&key, value, "Pa·m³/kg")?,
+                None => {
+                    let c = derived_speed(&key)?;
+                    c * c
+                }
+            };
+            Ok(EquationOfState::Linear { stiffness })
+        }
+        EquationOfStateKind::Tait => {
+            check.unused(
+                &format!("{KEY}.stiffness"),
+                raw.stiffness,
+                "by kind = \"tait\" (set speed_of_sound)",
+            )?;
+            let key = format!("{KEY}.speed_of_sound");
+            let speed_of_sound = match raw.speed_of_sound {
+                Some(value) => check.positive(&key, value, "m/s")?,
+                None => derived_speed(&key)?,
+            };
+            let gamma = match raw.gamma {
+                Some(value) => check.within(&format!("{KEY}.gamma"), value, 1.0, 20.0, false)?,
+                None => 7.0,
+            };
+            Ok(EquationOfState::Tait {
+                speed_of_sound,
+                gamma,
+            })
+        }
+    }
+}
+
+fn resolve_time_stepping(
+    raw: &TimeSteppingFile,
+    check: &Checker<'_>,
+    frame_interval: f64,
+) -> Result<TimeStepping> {
+    match raw.method {
+        TimeSteppingKind::Fixed => {
+            let why = "by method = \"fixed\"";
+            check.unused("time_stepping.cfl", raw.cfl, why)?;
+            check.unused("time_stepping.force_factor", raw.force_factor, why)?;
+            check.unused("time_stepping.max_dt", raw.max_dt, why)?;
+            let Some(dt) = raw.dt else {
+                return Err(check.fail("time_stepping.dt", "method = \"fixed\" needs dt (s)"));
+            };
+            let dt = check.positive("time_stepping.dt", dt, "s")?;
+            if dt > frame_interval * (1.0 + 1e-12) {
+                return Err(check.fail(
+                    "time_stepping.dt",
+                    format!("expected at most the frame interval 1/fps = {frame_interval} s, got {dt} s"),
+                ));
+            }
+            Ok(TimeStepping::Fixed { dt })
+        }
+        TimeSteppingKind::Adaptive => {
+            check.unused(
+                "time_stepping.dt",
+                raw.dt,
+                "by method = \"adaptive\" (use max_dt)",
+            )?;
+            let cfl = match raw.cfl {
+                Some(value) => check.within("time_stepping.cfl", value, 0.0, 1.0, true)?,
+                None => 0.4,
+            };
+            let force_factor = match raw.force_factor {
+                Some(value) => check.within("time_stepping.force_factor", value, 0.0, 1.0, true)?,
+                None => 0.25,
+            };
+            let max_dt = match raw.max_dt {
+                Some(value) => check.positive("time_stepping.max_dt", value, "s")?,
+                None => frame_interval,
+            };
+            Ok(TimeStepping::Adaptive {
+                cfl,
+                force_factor,
+                max_dt,
+            })
+        }
+    }
+}
+
+fn resolve_collision(
+    raw: &super::schema::CollisionFile,
+    check: &Checker<'_>,
+    physics: &Physics,
+) -> Result<Collision> {
+    let c = raw;
+    let distance = match c.distance {
+        Some(value) => check.positive("collision.distance", value, "m")?,
+        None => physics.support_radius,
+    };
+    let g = Physics::gravity_magnitude(physics);
+    Ok(Collision {
+        method: c.method.unwrap_or(CollisionMethod::Distance),
+        restitution: match c.restitution {
+            Some(value) => check.within("collision.restitution", value, 0.0, 1.0, false)?,
+            None => 0.45,
+        },
+        push_out: match c.push_out {
+            Some(value) => check.non_negative("collision.push_out", value, "1/s")?,
+            None => (g / distance).sqrt(),
+        },
+        distance,
+    })
+}
+
+impl Physics {
+    fn gravity_magnitude(&self) -> f64 {
+        self.gravity.iter().map(|g| g * g).sum::<f64>().sqrt()
+    }
+}
+
+fn resolve_model(
+    raw: ModelFile,
+    check: &Checker<'_>,
+    directory: &Path,
+    physics: &Physics,
+    collision: &Collision,
+) -> Result<Model> {
+    let resolved = directory.join(&raw.mesh);
+    if !resolved.is_file() {
+        return Err(check.fail(
+            "model.mesh",
+            format!(
+                "mesh file {} does not exist (paths are relative to the scene file's directory)",
+                resolved.display()
+            ),
+        ));
+    }
+    let scale = match raw.scale {
+        Some(value) => check.positive("model.scale", value, "metres per mesh unit")?,
+        None => 1.0,
+    };
+    let grid_cell_size = match raw.grid_cell_size {
+        Some(value) => check.positive("model.grid_cell_size", value, "m")?,
+        None => physics.support_radius / 2.0,
+    };
+    let grid_band = match raw.grid_band {
+        Some(value) => check.positive("model.grid_band", value, "m")?,
+        None => 2.0 * collision.distance,
+    };
+    if grid_band < collision.distance {
+        return Err(check.fail(
+            "model.grid_band",
+            format!(
+                "expected at least collision.distance ({} m), got {grid_band} m: particles \
+                 within the collision distance would find no face",
+                collision.distance
+            ),
+        ));
+    }
+    let grid = raw.grid.unwrap_or_else(|| raw.mesh.with_extension("grid"));
+    Ok(Model {
+        mesh: raw.mesh,
+        up_axis: raw.up_axis.unwrap_or(UpAxis::Y),
+        scale,
+        fluid_side: raw.fluid_side,
+        grid,
+        grid_cell_size,
+        grid_band,
+    })
+}
+
+fn resolve_output(columns: Option<Vec<Column>>, check: &Checker<'_>) -> Result<Output> {
+    let Some(listed) = columns else {
+        return Ok(Output::default());
+    };
+    const KEY: &str = "output.columns";
+    let mut sorted = listed.clone();
+    sorted.sort();
+    if let Some(pair) = sorted.windows(2).find(|pair| pair[0] == pair[1]) {
+        return Err(check.fail(KEY, format!("`{}` is listed twice", pair[0].name())));
+    }
+    for required in Column::REQUIRED {
+        if !sorted.contains(&required) {
+            return Err(check.fail(
+                KEY,
+                format!(
+                    "`{}` is missing: frame, time, id, x, y, z are always written",
+                    required.name()
+                ),
+            ));
+        }
+    }
+    let velocity = [Column::Vx, Column::Vy, Column::Vz].map(|c| sorted.contains(&c));
+    if velocity.iter().any(|&v| v) && !velocity.iter().all(|&v| v) {
+        return Err(check.fail(
+            KEY,
+            "vx, vy, vz are written together: list all three or none",
+        ));
+    }
+    Ok(Output { columns: sorted })
+}

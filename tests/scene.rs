@@ -1,0 +1,532 @@
+//! The scene file: every key parsed, defaults derived as documented, and every kind of bad input
+//! reported on one line naming the file, the line, the dotted key and what was expected.
+
+mod common;
+
+use floodsph::geometry::Vec3;
+use floodsph::scene::{
+    CollisionMethod, Column, EquationOfState, FluidSide, NeighbourMethod, Scene, TimeStepping,
+    UpAxis,
+};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    common::data(&format!("scenes/{name}"))
+}
+
+/// Relative difference small enough for values computed by one formula in two places.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+}
+
+#[test]
+fn dam_break_gets_the_documented_defaults() {
+    let scene = Scene::load(fixture("dam_break.toml")).unwrap();
+    assert_eq!(scene.duration, 1.0);
+    assert_eq!(scene.fps, 30.0);
+    assert_eq!(scene.particle_spacing, 0.05);
+    assert_eq!(scene.frame_count(), 31, "frames 0..=30 for 1 s at 30 fps");
+    assert!(close(scene.frame_time(30), 1.0));
+    let p = &scene.physics;
+    assert_eq!(p.rest_density, 1000.0);
+    assert!(close(p.particle_mass, 1000.0 * 0.05f64.powi(3)));
+    assert!(close(p.support_radius, 0.1), "2 × spacing");
+    assert_eq!(p.viscosity, 1.0e-3);
+    assert_eq!(p.artificial_viscosity, 0.05);
+    assert_eq!(p.gravity, [0.0, 0.0, -9.81]);
+    assert_eq!(p.surface_tension, None);
+    // 10 × sqrt(2 g H) with H = 0.6 m, the height of the single block.
+    let c = 10.0 * (2.0f64 * 9.81 * 0.6).sqrt();
+    match p.equation_of_state {
+        EquationOfState::Tait {
+            speed_of_sound,
+            gamma,
+        } => {
+            assert!(close(speed_of_sound, c), "{speed_of_sound} vs {c}");
+            assert_eq!(gamma, 7.0);
+        }
+        other => panic!("expected Tait by default, got {other:?}"),
+    }
+    assert_eq!(
+        scene.time_stepping,
+        TimeStepping::Adaptive {
+            cfl: 0.4,
+            force_factor: 0.25,
+            max_dt: 1.0 / 30.0
+        }
+    );
+    assert_eq!(scene.model, None);
+    assert_eq!(scene.collision, None);
+    assert_eq!(scene.mesh_path(), None);
+    assert_eq!(scene.neighbour_search, NeighbourMethod::CellIndex);
+    assert_eq!(scene.output.columns, Column::ALL.to_vec());
+}
+
+#[test]
+fn tank_sets_every_key() {
+    let scene = Scene::load(fixture("tank.toml")).unwrap();
+    assert_eq!(scene.frame_count(), 61, "2.5 s at 24 fps: frames 0..=60");
+    assert_eq!(scene.domain.min, [-0.1, -0.1, -0.1]);
+    assert_eq!(scene.fluid.len(), 2);
+    let p = &scene.physics;
+    assert_eq!(p.rest_density, 998.2);
+    assert!(close(p.particle_mass, 998.2 * 0.02f64.powi(3)));
+    assert_eq!(p.support_radius, 0.045);
+    assert_eq!(p.viscosity, 0.002);
+    assert_eq!(p.artificial_viscosity, 0.08);
+    assert_eq!(p.gravity, [0.0, 0.0, -9.80665]);
+    assert_eq!(
+        p.equation_of_state,
+        EquationOfState::Linear { stiffness: 250.0 }
+    );
+    let st = p.surface_tension.unwrap();
+    assert_eq!((st.coefficient, st.threshold), (0.07, 12.0));
+    assert_eq!(scene.time_stepping, TimeStepping::Fixed { dt: 0.0005 });
+    let model = scene.model.as_ref().unwrap();
+    assert_eq!(model.mesh, Path::new("meshes/box_tank.obj"));
+    assert_eq!(model.up_axis, UpAxis::Z);
+    assert_eq!(model.scale, 1.0);
+    assert_eq!(model.fluid_side, FluidSide::Inside);
+    assert_eq!(model.grid, Path::new("cache/box_tank.grid"));
+    assert_eq!((model.grid_cell_size, model.grid_band), (0.01, 0.1));
+    let collision = scene.collision.unwrap();
+    assert_eq!(collision.method, CollisionMethod::Intersection);
+    assert_eq!(
+        (
+            collision.restitution,
+            collision.push_out,
+            collision.distance
+        ),
+        (0.3, 40.0, 0.04)
+    );
+    assert_eq!(scene.neighbour_search, NeighbourMethod::SpatialHash);
+    use Column::*;
+    assert_eq!(
+        scene.output.columns,
+        vec![Frame, Time, Id, X, Y, Z, Density]
+    );
+    // Paths are resolved against the scene file's directory, not the working directory.
+    assert_eq!(
+        scene.mesh_path().unwrap(),
+        fixture("meshes/box_tank.obj"),
+        "mesh resolved next to the scene"
+    );
+    assert_eq!(scene.grid_path().unwrap(), fixture("cache/box_tank.grid"));
+}
+
+#[test]
+fn model_defaults_follow_the_support_radius() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("city.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(fixture("dam_break.toml")).unwrap()
+        + "\n[model]\nmesh = \"city.obj\"\nfluid_side = \"outside\"\n";
+    let path = dir.path().join("city.toml");
+    std::fs::write(&path, text).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    let model = scene.model.as_ref().unwrap();
+    let h = scene.physics.support_radius;
+    assert_eq!(model.up_axis, UpAxis::Y, "the OBJ convention by default");
+    assert_eq!(model.grid, Path::new("city.grid"));
+    assert!(close(model.grid_cell_size, h / 2.0));
+    let collision = scene.collision.unwrap();
+    assert_eq!(collision.method, CollisionMethod::Distance);
+    assert_eq!(collision.restitution, 0.45);
+    assert!(close(collision.distance, h));
+    assert!(close(model.grid_band, 2.0 * h));
+    assert!(close(collision.push_out, (9.81 / h).sqrt()));
+    assert_eq!(scene.grid_path().unwrap(), dir.path().join("city.grid"));
+}
+
+#[test]
+fn dam_break_lattice_fills_the_block_cell_centred() {
+    let scene = Scene::load(fixture("dam_break.toml")).unwrap();
+    let positions = scene.fluid_positions();
+    // [0, 0.5] × [0, 1] × [0, 0.6] at 0.05 m: 10 × 20 × 12 layers.
+    assert_eq!(positions.len(), 10 * 20 * 12);
+    assert_eq!(scene.particle_count(), positions.len() as u64);
+    let s = 0.05;
+    assert!((positions[0] - Vec3::new(s / 2.0, s / 2.0, s / 2.0)).norm() < 1e-12);
+    assert!(
+        (positions[1] - positions[0] - Vec3::new(s, 0.0, 0.0)).norm() < 1e-12,
+        "x fastest"
+    );
+    let last = positions.last().unwrap();
+    assert!((last - Vec3::new(0.5 - s / 2.0, 1.0 - s / 2.0, 0.6 - s / 2.0)).norm() < 1e-12);
+    // The lattice's mass gives the rest density over the block's volume.
+    let mass = positions.len() as f64 * scene.particle_mass();
+    assert!(close(mass, 1000.0 * 0.5 * 1.0 * 0.6));
+}
+
+#[test]
+fn overlapping_blocks_share_their_sites_once() {
+    let scene = Scene::load(fixture("tank.toml")).unwrap();
+    let positions = scene.fluid_positions();
+    // Independent count: every lattice site of the domain, kept when its centre is inside a
+    // block (half-open boxes).
+    let s = scene.particle_spacing;
+    let n = |a: usize| ((scene.domain.max[a] - scene.domain.min[a]) / s).round() as i64;
+    let mut expected = 0;
+    for k in 0..n(2) {
+        for j in 0..n(1) {
+            for i in 0..n(0) {
+                let c = [i, j, k].map(|v| v as f64 + 0.5);
+                let p: Vec<f64> = (0..3).map(|a| scene.domain.min[a] + c[a] * s).collect();
+                let inside = scene
+                    .fluid
+                    .iter()
+                    .any(|b| (0..3).all(|a| p[a] >= b.min[a] - 1e-9 && p[a] < b.max[a] - 1e-9));
+                expected += inside as usize;
+            }
+        }
+    }
+    assert_eq!(positions.len(), expected);
+    assert_eq!(
+        expected,
+        15 * 25 * 20 + 5 * 25 * 10,
+        "hand count from the fixture"
+    );
+    // No duplicates: every pair of positions is at least a spacing apart on the lattice.
+    let mut keys: Vec<[i64; 3]> = positions
+        .iter()
+        .map(|p| [0, 1, 2].map(|a| ((p[a] - scene.domain.min[a]) / s - 0.5).round() as i64))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), positions.len());
+    // Deterministic.
+    assert_eq!(positions, scene.fluid_positions());
+}
+
+#[test]
+fn json_round_trip_and_hash() {
+    let scene = Scene::load(fixture("tank.toml")).unwrap();
+    let json = scene.to_json();
+    let back = Scene::from_json(&json).unwrap();
+    assert_eq!(back.to_json(), json);
+    assert_eq!(back.hash(), scene.hash());
+    let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(value["neighbour_search"], "hash");
+    assert_eq!(value["physics"]["equation_of_state"]["kind"], "linear");
+    assert_eq!(value["model"]["fluid_side"], "inside");
+    assert_eq!(
+        value["model"]["mesh"], "meshes/box_tank.obj",
+        "paths as written"
+    );
+
+    // A default spelt out gives the same scene and hash; a changed value does not.
+    let dam = Scene::load(fixture("dam_break.toml")).unwrap();
+    let text = std::fs::read_to_string(fixture("dam_break.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let explicit = dir.path().join("explicit.toml");
+    std::fs::write(
+        &explicit,
+        format!("{text}\n[physics]\nrest_density = 1000\n"),
+    )
+    .unwrap();
+    assert_eq!(Scene::load(&explicit).unwrap().hash(), dam.hash());
+    std::fs::write(&explicit, format!("{text}\n[physics]\nviscosity = 0.01\n")).unwrap();
+    assert_ne!(Scene::load(&explicit).unwrap().hash(), dam.hash());
+    assert_eq!(dam.hash().to_hex().len(), 64);
+}
+
+/// Loads the dam break with `edit` applied to its text (in a temporary directory) and returns
+/// the error line, after checking it is one line naming the file.
+fn error_of(edit: impl FnOnce(String) -> String) -> String {
+    let text = edit(std::fs::read_to_string(fixture("dam_break.toml")).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, &text).unwrap();
+    let error = Scene::load(&path).expect_err("the scene should be refused");
+    let message = floodsph::cli::chain(&error);
+    assert!(!message.contains('\n'), "one line: {message}");
+    assert!(
+        message.starts_with(&path.display().to_string()),
+        "names the file: {message}"
+    );
+    assert_eq!(
+        floodsph::cli::Classify::exit_kind(&error),
+        floodsph::cli::ExitKind::BadInput
+    );
+    message
+}
+
+/// The 1-based line of the first line of the edited dam break containing `needle`.
+fn line_of(edit: impl FnOnce(String) -> String, needle: &str) -> usize {
+    let text = edit(std::fs::read_to_string(fixture("dam_break.toml")).unwrap());
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+fn check(edit: fn(String) -> String, line_needle: &str, needles: &[&str]) {
+    let message = error_of(edit);
+    let line = line_of(edit, line_needle);
+    assert!(
+        message.contains(&format!("bad.toml:{line}: ")),
+        "expected line {line}: {message}"
+    );
+    for needle in needles {
+        assert!(message.contains(needle), "`{needle}` not in `{message}`");
+    }
+}
+
+fn append(extra: &str) -> impl Fn(String) -> String + '_ {
+    move |text| format!("{text}\n{extra}\n")
+}
+
+#[test]
+fn unknown_key_names_its_dotted_path() {
+    check(
+        |t| t + "\n[physics]\nviscosty = 0.01\n",
+        "viscosty",
+        &[
+            "physics.viscosty: unknown field `viscosty`",
+            "expected one of",
+            "`viscosity`",
+        ],
+    );
+    check(
+        |t| t.replace("max = [0.5, 1.0, 0.6]", "max = [0.5, 1.0, 0.6]\nvolume = 3"),
+        "volume",
+        &["fluid[0].volume: unknown field `volume`"],
+    );
+    check(
+        |t| t + "\n[physics.equation_of_state]\nkind = \"tait\"\ngama = 7\n",
+        "gama",
+        &["physics.equation_of_state.gama: unknown field"],
+    );
+    check(
+        |t| t + "\n[render]\nsamples = 4\n",
+        "[render]",
+        &["render: unknown field `render`"],
+    );
+}
+
+#[test]
+fn wrong_type_names_key_and_expectation() {
+    check(
+        |t| t + "\n[physics]\nviscosity = \"high\"\n",
+        "\"high\"",
+        &["physics.viscosity: invalid type: string \"high\", expected f64"],
+    );
+    check(
+        |t| t.replace("fps = 30 ", "fps = [30] "),
+        "fps",
+        &["simulation.fps: invalid type"],
+    );
+    check(
+        |t| {
+            t.replace(
+                "min = [0.0, 0.0, 0.0]\nmax = [0.5",
+                "min = [0.0, 0.0]\nmax = [0.5",
+            )
+        },
+        "min = [0.0, 0.0]",
+        &["fluid[0].min", "expected an array of length 3"],
+    );
+    check(
+        |t| t + "\n[neighbour_search]\nmethod = \"octree\"\n",
+        "octree",
+        &[
+            "neighbour_search.method: unknown variant `octree`",
+            "`cell-index`, `hash`, `grid`, `all-pairs`",
+        ],
+    );
+    check(
+        |t| t + "\n[time_stepping]\nmethod = 2\n",
+        "method = 2",
+        &["time_stepping.method: expected one of `fixed`, `adaptive` (a string)"],
+    );
+}
+
+#[test]
+fn values_out_of_range_are_refused() {
+    check(
+        |t| t + "\n[physics]\nviscosity = -1.0\n",
+        "viscosity",
+        &["physics.viscosity: expected a number >= 0 (Pa·s), got -1"],
+    );
+    check(
+        |t| t.replace("particle_spacing = 0.05", "particle_spacing = -0.05"),
+        "particle_spacing",
+        &["simulation.particle_spacing: expected a positive number (m), got -0.05"],
+    );
+    check(
+        |t| t.replace("fps = 30", "fps = 0"),
+        "fps",
+        &["simulation.fps: expected a positive number"],
+    );
+    check(
+        |t| t.replace("duration = 1.0", "duration = 0.0"),
+        "duration",
+        &["simulation.duration: expected a positive number (s), got 0"],
+    );
+    check(
+        |t| t.replace("max = [2.0, 1.0, 1.0]", "max = [2.0, 1.0, -1.0]"),
+        "max = [2.0, 1.0, -1.0]",
+        &["domain.max: expected max > min on every axis", "on z"],
+    );
+    check(
+        |t| t.replace("max = [0.5, 1.0, 0.6]", "max = [0.5, 1.5, 0.6]"),
+        "[[fluid]]",
+        &["fluid[0]: expected the block inside the domain"],
+    );
+    check(
+        |t| t.replace("max = [0.5, 1.0, 0.6]", "max = [0.5, 1.0, 0.01]"),
+        "[[fluid]]",
+        &["fluid[0]: the block holds no lattice site"],
+    );
+    check(
+        |t| t + "\n[physics]\nsupport_radius = 0.04\n",
+        "support_radius",
+        &["physics.support_radius: expected more than simulation.particle_spacing"],
+    );
+    check(
+        |t| t.replace("fps = 30", "fps = 2000000"),
+        "fps",
+        &["simulation.fps", "at most 1000000 are written"],
+    );
+    check(
+        |t| t + "\n[time_stepping]\nmethod = \"adaptive\"\ncfl = 1.5\n",
+        "cfl",
+        &["time_stepping.cfl: expected a number in (0, 1], got 1.5"],
+    );
+    check(
+        |t| t + "\n[physics.equation_of_state]\nkind = \"tait\"\ngamma = 0.5\n",
+        "gamma",
+        &["physics.equation_of_state.gamma: expected a number in [1, 20], got 0.5"],
+    );
+}
+
+#[test]
+fn collision_constants_are_checked() {
+    // A mesh in the temporary directory of `error_of` does not exist: use an absolute path.
+    let mesh = fixture("meshes/box_tank.obj");
+    let model = format!(
+        "[model]\nmesh = {:?}\nfluid_side = \"inside\"\n",
+        mesh.display().to_string()
+    );
+    let message = error_of(append(&format!("{model}[collision]\nrestitution = 1.5\n")));
+    assert!(
+        message.contains(": collision.restitution: expected a number in [0, 1], got 1.5"),
+        "{message}"
+    );
+    let message = error_of(append(&format!("{model}grid_band = 0.01\n")));
+    assert!(
+        message.contains("model.grid_band: expected at least collision.distance"),
+        "{message}"
+    );
+    let message = error_of(append("[collision]\nrestitution = 0.5\n"));
+    assert!(
+        message.contains("collision: the scene has no [model]"),
+        "{message}"
+    );
+}
+
+#[test]
+fn missing_mesh_and_missing_keys() {
+    check(
+        |t| t + "\n[model]\nmesh = \"nowhere/city.obj\"\nfluid_side = \"outside\"\n",
+        "nowhere",
+        &["model.mesh: mesh file", "nowhere/city.obj does not exist"],
+    );
+    check(
+        |t| t + "\n[model]\nmesh = \"city.obj\"\n",
+        "[model]",
+        &["model: missing field `fluid_side`"],
+    );
+    check(
+        |t| t + "\n[model]\nmesh = \"city.obj\"\nfluid_side = \"above\"\n",
+        "above",
+        &["model.fluid_side: unknown variant `above`, expected `outside` or `inside`"],
+    );
+    check(
+        |t| t.replace("max = [2.0, 1.0, 1.0]\n", ""),
+        "[domain]",
+        &["domain: missing field `max`"],
+    );
+    let message = error_of(|t| {
+        t.replace(
+            "[[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.5, 1.0, 0.6]\n",
+            "",
+        )
+    });
+    assert!(
+        message.contains("fluid: the scene has no fluid"),
+        "{message}"
+    );
+}
+
+#[test]
+fn method_specific_keys_are_not_silently_ignored() {
+    check(
+        |t| t + "\n[physics.equation_of_state]\nkind = \"linear\"\ngamma = 7\n",
+        "gamma",
+        &["physics.equation_of_state.gamma: not used by kind = \"linear\""],
+    );
+    check(
+        |t| t + "\n[physics.equation_of_state]\nstiffness = 100\n",
+        "stiffness",
+        &["physics.equation_of_state.stiffness: not used by kind = \"tait\""],
+    );
+    check(
+        |t| t + "\n[time_stepping]\nmethod = \"fixed\"\n",
+        "[time_stepping]",
+        &["time_stepping.dt: method = \"fixed\" needs dt"],
+    );
+    check(
+        |t| t + "\n[time_stepping]\ndt = 0.001\n",
+        "dt",
+        &["time_stepping.dt: not used by method = \"adaptive\""],
+    );
+    check(
+        |t| t + "\n[time_stepping]\nmethod = \"fixed\"\ndt = 0.1\n",
+        "dt",
+        &["time_stepping.dt: expected at most the frame interval"],
+    );
+    check(
+        |t| t + "\n[physics]\ngravity = [0, 0, 0]\n",
+        "[physics]",
+        &["physics.equation_of_state.speed_of_sound: cannot be derived"],
+    );
+}
+
+#[test]
+fn output_columns_are_validated() {
+    check(
+        |t| t + "\n[output]\ncolumns = [\"frame\", \"time\", \"id\", \"x\", \"y\"]\n",
+        "columns",
+        &["output.columns: `z` is missing"],
+    );
+    check(
+        |t| {
+            t + "\n[output]\ncolumns = [\"frame\", \"time\", \"id\", \"x\", \"y\", \"z\", \"vx\"]\n"
+        },
+        "columns",
+        &["output.columns: vx, vy, vz are written together"],
+    );
+    check(
+        |t| {
+            t + "\n[output]\ncolumns = [\"frame\", \"time\", \"id\", \"x\", \"y\", \"z\", \"temperature\"]\n"
+        },
+        "columns",
+        &["output.columns", "unknown variant `temperature`"],
+    );
+}
+
+#[test]
+fn syntax_error_and_missing_file() {
+    check(|t| t.replace("fps = 30", "fps = = 30"), "fps", &[": "]);
+    let error = Scene::load("/nonexistent/scene.toml").unwrap_err();
+    let message = floodsph::cli::chain(&error);
+    assert!(
+        message.starts_with("reading /nonexistent/scene.toml: "),
+        "{message}"
+    );
+    assert_eq!(
+        floodsph::cli::Classify::exit_kind(&error),
+        floodsph::cli::ExitKind::BadInput
+    );
+}
