@@ -12,6 +12,7 @@
 pub mod atomic_file;
 pub mod cli;
 pub mod collision;
+pub mod frames;
 pub mod geometry;
 pub mod particles;
 pub mod progress;

@@ -1,0 +1,236 @@
+//! Writing one Parquet file per frame, atomically (temporary name, then rename).
+//!
+//! Why it exists: see the module above. Encoding choices, measured on a settled dam break (see
+//! the report in docs/frames.md): float columns use BYTE_STREAM_SPLIT (the bytes of the floats
+//! grouped by significance, which zstd compresses far better than raw IEEE words) without a
+//! dictionary; `id`, sorted, uses delta encoding; `frame` and `time` are constant in a file and
+//! the default dictionary + RLE reduces them to a few bytes.
+//!
+//! It does not keep the files open between frames: each frame is a whole, independent file.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, Float32Array, Float64Array, RecordBatch, UInt32Array};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, Encoding, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
+
+use super::{
+    frame_path, metadata_keys, parse_frame_file_name, FramesError, CHECKPOINT_FILE, FORMAT_VERSION,
+};
+use crate::atomic_file::AtomicFile;
+use crate::particles::Particles;
+use crate::scene::{Column, Scene};
+
+/// zstd level 3, the library's default: measured within 3% of level 9's size at a fraction
+/// of its time on particle frames.
+const ZSTD_LEVEL: i32 = 3;
+
+/// Writes the frames of one run into an output directory.
+pub struct FrameWriter {
+    dir: PathBuf,
+    columns: Vec<Column>,
+    schema: SchemaRef,
+    properties: WriterProperties,
+    /// Reused: the row order (particles sorted by id).
+    order: Vec<u32>,
+    bytes_written: u64,
+}
+
+impl FrameWriter {
+    /// Starts a fresh run in `dir` (created if missing). The frames and checkpoint of an earlier
+    /// run in `dir` are removed, so that the directory never mixes two runs; other files are
+    /// left alone.
+    pub fn new(dir: impl AsRef<Path>, scene: &Scene) -> Result<Self, FramesError> {
+        Self::start(dir.as_ref(), scene, 0)
+    }
+
+    /// Continues a run from `first_frame`: frames before it are kept, later ones (written after
+    /// the checkpoint by the killed run) are removed. The caller has checked the checkpoint.
+    pub fn resume(
+        dir: impl AsRef<Path>,
+        scene: &Scene,
+        first_frame: u32,
+    ) -> Result<Self, FramesError> {
+        Self::start(dir.as_ref(), scene, first_frame)
+    }
+
+    fn start(dir: &Path, scene: &Scene, first_frame: u32) -> Result<Self, FramesError> {
+        let write_error = |source| FramesError::Write {
+            path: dir.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(write_error)?;
+        for entry in std::fs::read_dir(dir).map_err(write_error)? {
+            let entry = entry.map_err(write_error)?;
+            let name = entry.file_name();
+            let name = name.to_string_lossy();
+            let stale = match parse_frame_file_name(&name) {
+                Some(frame) => frame >= first_frame,
+                // Temporaries of a killed run, and the checkpoint of a fresh one.
+                None => {
+                    (name.starts_with(".frame_") && name.ends_with(".tmp"))
+                        || (first_frame == 0 && name == CHECKPOINT_FILE)
+                }
+            };
+            if stale {
+                let path = entry.path();
+                std::fs::remove_file(&path)
+                    .map_err(|source| FramesError::Write { path, source })?;
+            }
+        }
+        let columns = scene.output.columns.clone();
+        let fields: Vec<Field> = columns
+            .iter()
+            .map(|&c| Field::new(c.name(), data_type(c), false))
+            .collect();
+        let units: serde_json::Map<String, serde_json::Value> = columns
+            .iter()
+            .map(|c| (c.name().to_string(), c.unit().into()))
+            .collect();
+        let metadata = vec![
+            KeyValue::new(
+                metadata_keys::FORMAT_VERSION.into(),
+                FORMAT_VERSION.to_string(),
+            ),
+            KeyValue::new(
+                metadata_keys::TOOLKIT_VERSION.into(),
+                env!("CARGO_PKG_VERSION").to_string(),
+            ),
+            KeyValue::new(metadata_keys::SCENE.into(), scene.to_json()),
+            KeyValue::new(metadata_keys::SCENE_HASH.into(), scene.hash().to_hex()),
+            KeyValue::new(
+                metadata_keys::UNITS.into(),
+                serde_json::Value::Object(units).to_string(),
+            ),
+        ];
+        // Both in the file's key-value metadata (what Parquet readers see) and in the Arrow
+        // schema's (what pyarrow shows as `read_schema(f).metadata`, from the `ARROW:schema`
+        // entry); arrow keeps the latter sorted, so the bytes stay deterministic.
+        let schema_metadata: std::collections::HashMap<String, String> = metadata
+            .iter()
+            .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+            .collect();
+        let schema = Arc::new(Schema::new_with_metadata(fields, schema_metadata));
+        let mut properties = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(ZSTD_LEVEL).expect("a valid zstd level"),
+            ))
+            .set_key_value_metadata(Some(metadata));
+        for &column in &columns {
+            let path = ColumnPath::from(column.name());
+            properties = match data_type(column) {
+                DataType::Float32 => properties
+                    .set_column_dictionary_enabled(path.clone(), false)
+                    .set_column_encoding(path, Encoding::BYTE_STREAM_SPLIT),
+                _ if column == Column::Id => properties
+                    .set_column_dictionary_enabled(path.clone(), false)
+                    .set_column_encoding(path, Encoding::DELTA_BINARY_PACKED),
+                _ => properties,
+            };
+        }
+        Ok(FrameWriter {
+            dir: dir.to_path_buf(),
+            columns,
+            schema,
+            properties: properties.build(),
+            order: Vec::new(),
+            bytes_written: 0,
+        })
+    }
+
+    /// The output directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Bytes of Parquet written so far by this writer.
+    pub fn bytes_written(&self) -> u64 {
+        self.bytes_written
+    }
+
+    /// Writes `OUT/frame_NNNNNN.parquet` for the state `particles` at `time` (s): whole or not
+    /// at all. Positions and velocities are stored as f32 (0.1 mm at 1 km from the origin), rows
+    /// sorted by id. Returns the file's path.
+    pub fn write_frame(
+        &mut self,
+        frame: u32,
+        time: f64,
+        particles: &Particles,
+    ) -> Result<PathBuf, FramesError> {
+        let path = frame_path(&self.dir, frame);
+        let batch = self.batch(frame, time, particles);
+        let write_error = |source| FramesError::Write {
+            path: path.clone(),
+            source,
+        };
+        let encode_error = |source| FramesError::Encode {
+            path: path.clone(),
+            source,
+        };
+        let file = AtomicFile::create(&path).map_err(write_error)?;
+        let mut writer =
+            ArrowWriter::try_new(file, self.schema.clone(), Some(self.properties.clone()))
+                .map_err(encode_error)?;
+        writer.write(&batch).map_err(encode_error)?;
+        let file = writer.into_inner().map_err(encode_error)?;
+        file.commit().map_err(write_error)?;
+        self.bytes_written += std::fs::metadata(&path).map_err(write_error)?.len();
+        Ok(path)
+    }
+
+    fn batch(&mut self, frame: u32, time: f64, particles: &Particles) -> RecordBatch {
+        let n = particles.len();
+        self.order.clear();
+        self.order.extend(0..n as u32);
+        // Ids are unique: the sort is total, so the row order does not depend on how the
+        // solver happened to permute the particles.
+        let ids = &particles.id;
+        self.order.sort_unstable_by_key(|&i| ids[i as usize]);
+        let order = &self.order;
+        let f32_of = |value: &dyn Fn(usize) -> f64| -> ArrayRef {
+            Arc::new(Float32Array::from_iter_values(
+                order.iter().map(|&i| value(i as usize) as f32),
+            ))
+        };
+        let arrays: Vec<ArrayRef> = self
+            .columns
+            .iter()
+            .map(|column| match column {
+                Column::Frame => {
+                    Arc::new(UInt32Array::from_iter_values(std::iter::repeat_n(frame, n)))
+                        as ArrayRef
+                }
+                Column::Time => {
+                    Arc::new(Float64Array::from_iter_values(std::iter::repeat_n(time, n)))
+                }
+                Column::Id => Arc::new(UInt32Array::from_iter_values(
+                    order.iter().map(|&i| ids[i as usize].0),
+                )),
+                Column::X => f32_of(&|i| particles.position[i].x),
+                Column::Y => f32_of(&|i| particles.position[i].y),
+                Column::Z => f32_of(&|i| particles.position[i].z),
+                Column::Vx => f32_of(&|i| particles.velocity[i].x),
+                Column::Vy => f32_of(&|i| particles.velocity[i].y),
+                Column::Vz => f32_of(&|i| particles.velocity[i].z),
+                Column::Density => f32_of(&|i| particles.density[i]),
+                Column::Pressure => f32_of(&|i| particles.pressure[i]),
+            })
+            .collect();
+        RecordBatch::try_new(self.schema.clone(), arrays)
+            .expect("the arrays match the schema built from the same columns")
+    }
+}
+
+/// The Arrow type of a column.
+pub(crate) fn data_type(column: Column) -> DataType {
+    match column {
+        Column::Frame | Column::Id => DataType::UInt32,
+        Column::Time => DataType::Float64,
+        _ => DataType::Float32,
+    }
+}
