@@ -93,14 +93,15 @@ fn city_scene() -> (Scene, TriMesh, AabbField, f64) {
     (scene, c.mesh, field, h)
 }
 
-/// Leap-frog under gravity for `steps`; returns (seconds in the collider, stats summed).
-fn run(collider: &dyn Collider, scene: &Scene, steps: usize) -> (f64, CollisionStats) {
+/// Leap-frog under gravity for `steps`; returns (median and minimum seconds of one collider
+/// pass, stats summed). The machine is shared: the minimum is the least disturbed figure.
+fn run(collider: &dyn Collider, scene: &Scene, steps: usize) -> ((f64, f64), CollisionStats) {
     let g = Vec3::new(0.0, 0.0, -9.81);
     let dt = scene.dt;
     let mut x = scene.x.clone();
     let mut v = scene.v.clone();
     let mut old = x.clone();
-    let mut seconds = 0.0;
+    let mut seconds = Vec::with_capacity(steps);
     let mut total = CollisionStats::default();
     for _ in 0..steps {
         for u in v.iter_mut() {
@@ -112,32 +113,33 @@ fn run(collider: &dyn Collider, scene: &Scene, steps: usize) -> (f64, CollisionS
         }
         let start = Instant::now();
         total = total + collider.resolve(&old, &mut x, &mut v, dt);
-        seconds += start.elapsed().as_secs_f64();
+        seconds.push(start.elapsed().as_secs_f64());
         for u in v.iter_mut() {
             *u += 0.5 * dt * g;
         }
     }
     black_box(&x);
-    (seconds, total)
+    seconds.sort_by(f64::total_cmp);
+    ((seconds[steps / 2], seconds[0]), total)
 }
 
 fn report(
     scene: &Scene,
     method: &str,
     threads: usize,
-    seconds: f64,
+    (median, min): (f64, f64),
     steps: usize,
     s: CollisionStats,
 ) {
-    let per_pass = seconds / steps as f64;
     let n = scene.x.len();
     println!(
-        "{:7} {:13} threads {threads}: {:8.3} ms/pass  {:7.1} ns/particle  ({:.0} passes/s; per pass: corrected {:.0}, crossings {:.1}, projected {:.1})",
+        "{:7} {:13} threads {threads}: median {:7.3} ms/pass, min {:7.3} ms/pass = {:6.1} ns/particle ({:.0} passes/s); per pass: corrected {:.0}, crossings {:.1}, projected {:.1}",
         scene.name,
         method,
-        per_pass * 1e3,
-        per_pass * 1e9 / n as f64,
-        1.0 / per_pass,
+        median * 1e3,
+        min * 1e3,
+        min * 1e9 / n as f64,
+        1.0 / min,
         s.corrected as f64 / steps as f64,
         s.crossings as f64 / steps as f64,
         s.projected as f64 / steps as f64,
@@ -209,12 +211,17 @@ fn main() {
     let base = big.vertices.len() - c.mesh.vertices.len();
     big.triangles
         .extend(c.mesh.triangles.iter().map(|t| t.map(|i| i + base as u32)));
-    let start = Instant::now();
-    let bvh = Bvh::build(&big.vertices, &big.triangles).unwrap();
+    let mut best = f64::INFINITY;
+    let mut nodes = 0;
+    for _ in 0..5 {
+        let start = Instant::now();
+        let bvh = Bvh::build(&big.vertices, &big.triangles).unwrap();
+        best = best.min(start.elapsed().as_secs_f64());
+        nodes = bvh.node_count();
+    }
     println!(
-        "BVH build: {} triangles, {} nodes in {:.1} ms (one thread)",
-        bvh.triangle_count(),
-        bvh.node_count(),
-        start.elapsed().as_secs_f64() * 1e3
+        "BVH build: {} triangles, {nodes} nodes in {:.1} ms (one thread, best of 5)",
+        big.triangles.len(),
+        best * 1e3
     );
 }

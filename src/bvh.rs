@@ -6,8 +6,8 @@
 //! O(log faces).
 //!
 //! Construction: binned surface-area heuristic (16 bins on each axis, leaves of at most 4
-//! triangles), sequential and deterministic (about 50 ms for 100 k triangles on one core, see
-//! `benches/collision.rs`). Nodes are flattened in depth-first order (left child follows its
+//! triangles), sequential and deterministic (0.22 s for 118 k triangles, 28 ms for the 22 k of
+//! the benchmark city, one thread of the shared 2-core machine: `cargo bench --bench collision`). Nodes are flattened in depth-first order (left child follows its
 //! parent), triangles are stored in leaf order with precomputed edges and unit normals.
 //!
 //! Triangle test: Möller–Trumbore in f64 with a "watertight-ish" epsilon policy: barycentric

@@ -741,3 +741,111 @@ fn bad_parameters_and_meshes_are_refused() {
     );
     let _ = FaceId(0);
 }
+
+/// A closed triangular prism along x whose cross-section has a 30° apex: an acute concave corner
+/// for a contained fluid. Winding made outward by the convexity test (centroid inside).
+fn wedge_tank() -> TriMesh {
+    let half = 15f64.to_radians().tan();
+    let section = [(0.0, 0.5), (1.0, 0.5 - half), (1.0, 0.5 + half)];
+    let mut m = TriMesh::default();
+    for x in [0.0, 1.0] {
+        for (y, z) in section {
+            m.vertices.push(Vec3::new(x, y, z));
+        }
+    }
+    let mut tris = vec![[0u32, 1, 2], [3, 4, 5]];
+    for k in 0..3u32 {
+        let (a, b) = (k, (k + 1) % 3);
+        tris.push([a, b, b + 3]);
+        tris.push([a, b + 3, a + 3]);
+    }
+    let centre = m.vertices.iter().sum::<Vec3>() / 6.0;
+    for t in &mut tris {
+        let [a, b, c] = t.map(|i| m.vertices[i as usize]);
+        if (b - a).cross(&(c - a)).dot(&(a - centre)) < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    m.triangles = tris;
+    m
+}
+
+/// How far `p` is outside the convex mesh `m` (max over face planes), m.
+fn outside_convex(m: &TriMesh, p: &Vec3) -> f64 {
+    m.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| m.vertices[i as usize]);
+            (p - a).dot(&(b - a).cross(&(c - a)).normalize())
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn particles_driven_into_an_acute_edge_stay_inside() {
+    let m = wedge_tank();
+    let field = MeshField::new(&m, 10.0);
+    let config = DistanceConfig::for_support_radius(0.02);
+    let distance = DistanceCollider::new(&field, FluidSide::Inside, config).unwrap();
+    let intersection = IntersectionCollider::new(
+        &m.vertices,
+        &m.triangles,
+        FluidSide::Inside,
+        IntersectionConfig::default(),
+    )
+    .unwrap();
+    let colliders: [(&str, &dyn Collider); 2] = [
+        ("distance/mesh", &distance),
+        ("intersection", &intersection),
+    ];
+    for (name, collider) in colliders {
+        let mut rng = Rng(31);
+        let n = 1000;
+        // Released in the wide part of the wedge, thrown at the apex edge (y = 0) at up to
+        // 20 m/s, with a pull towards it (a "gravity" along −y).
+        let mut x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(0.1, 0.9),
+                    rng.range(0.6, 0.9),
+                    0.5 + rng.range(-0.05, 0.05),
+                )
+            })
+            .collect();
+        let mut v: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(-1.0, 1.0),
+                    -rng.range(2.0, 20.0),
+                    rng.range(-3.0, 3.0),
+                )
+            })
+            .collect();
+        let mut worst: f64 = 0.0;
+        let stats = run(
+            collider,
+            &mut x,
+            &mut v,
+            Vec3::new(0.0, -30.0, 0.0),
+            2e-3,
+            800,
+            |_, x, v| {
+                for (p, u) in x.iter().zip(v) {
+                    assert!(
+                        p.iter().chain(u.iter()).all(|c| c.is_finite()),
+                        "{name}: NaN"
+                    );
+                    worst = worst.max(outside_convex(&m, p));
+                }
+            },
+        );
+        assert!(
+            worst <= ROUNDOFF,
+            "{name}: a particle got {worst} m outside the wedge"
+        );
+        // The pull packed them into the apex: the acute corner was exercised.
+        let near_apex = x.iter().filter(|p| p.y < 0.1).count();
+        assert!(near_apex > n / 2, "{name}: only {near_apex} near the apex");
+        eprintln!("{name}: {stats:?}");
+    }
+}
