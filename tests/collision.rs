@@ -13,7 +13,7 @@ use floodsph::collision::{
     Collider, CollisionError, DistanceCollider, DistanceConfig, FluidSide, IntersectionCollider,
     IntersectionConfig,
 };
-use floodsph::geometry::Vec3;
+use floodsph::geometry::{SurfaceField, SurfaceQuery, Vec3};
 
 #[test]
 fn falling_cloud_never_leaves_the_box_tank() {
@@ -102,6 +102,26 @@ fn particles_thrown_into_corners_and_edges_stay_inside() {
     }
 }
 
+/// An inexact field: the exact answer with its distance increased by a deterministic amount in
+/// `[0, error]` (a hash of the point).
+struct Overestimating<'a> {
+    exact: &'a AabbField,
+    error: f64,
+}
+
+impl SurfaceField for Overestimating<'_> {
+    fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
+        let mut q = self.exact.query(point)?;
+        let bits = point.x.to_bits()
+            ^ point.y.to_bits().rotate_left(21)
+            ^ point.z.to_bits().rotate_left(42);
+        let extra = self.error * (Rng(bits).next());
+        q.distance += extra;
+        q.signed_distance += extra * q.signed_distance.signum();
+        Some(q)
+    }
+}
+
 /// A slab 1 cm thick (a fifth of h) standing across the x axis, and a jet at it whose steps are
 /// 10 times the slab's thickness.
 #[test]
@@ -121,9 +141,21 @@ fn fast_jet_does_not_cross_a_thin_wall() {
         IntersectionConfig::default(),
     )
     .unwrap();
-    let colliders: [(&str, &dyn Collider); 3] = [
+    // A field that over-reports the distance by up to 3 slab thicknesses (as a grid pointing to
+    // a near-nearest face may), with the collider told the bound.
+    let sloppy = Overestimating {
+        exact: &field,
+        error: 0.03,
+    };
+    let config = DistanceConfig {
+        field_tolerance: 0.03,
+        ..distance_config()
+    };
+    let distance_sloppy = DistanceCollider::new(&sloppy, FluidSide::Outside, config).unwrap();
+    let colliders: [(&str, &dyn Collider); 4] = [
         ("distance", &distance),
         ("distance/mesh", &distance_mesh),
+        ("distance/inexact", &distance_sloppy),
         ("intersection", &intersection),
     ];
     for (name, collider) in colliders {

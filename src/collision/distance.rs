@@ -7,11 +7,14 @@
 //! `dist` the distance to the surface on the fluid side
 //! 1. **Crossing** (tunnelling through a wall thinner than the step, or into a solid): the step
 //!    `x_old → x_new` is sphere-traced through the field (each query's distance is a ball free of
-//!    surface, `None` means at least `d` free, which requires the field's band to be `≥ d`). If
-//!    the trace meets the surface moving into it, the particle is put back at that contact,
-//!    `x = closest_point + ε n`, and its normal velocity reflected (step 3's rule). The trace only
-//!    runs when the step is longer than the distance at the new position (otherwise no surface
-//!    can lie on the segment), so a typical step costs one query.
+//!    surface, less `field_tolerance` for an inexact field; `None` means at least `d` free, which
+//!    requires the field's band to be `≥ d`). A contact is a point within `ε/2` (+ the field
+//!    tolerance) of the surface where the step moves into it and ends behind the contact face's
+//!    plane. Then the particle is put back at that contact, `x = closest_point + ε n`, and its
+//!    normal velocity reflected (step 3's rule). If 64 trace steps do not settle it (a step
+//!    grazing a surface), the last contact's tangent plane decides. The trace only runs when the
+//!    step is longer than the (trusted) distance at the new position: otherwise no surface can
+//!    lie on the segment, and a typical step costs one query.
 //! 2. **Wrong side** (fluid distance < 0 at the end, e.g. a particle that started inside): it is
 //!    projected to `closest_point + ε n` and its normal velocity reflected; repeated at most 4
 //!    times (a concave corner may need two or three projections).
@@ -67,6 +70,11 @@ pub struct DistanceConfig {
     pub push_out_gain: f64,
     /// `ε`, m: how far on the fluid side a projected particle is put, in (0, d).
     pub surface_offset: f64,
+    /// How much the field's distance may exceed the true distance to the surface, m: 0 for an
+    /// exact field (the [`SurfaceQuery`] contract); a field that answers with the distance to a
+    /// face that is only *near*-nearest (e.g. one face stored per grid cell) sets the bound of
+    /// that error, and the crossing trace then only trusts `distance − field_tolerance`.
+    pub field_tolerance: f64,
 }
 
 impl DistanceConfig {
@@ -78,6 +86,7 @@ impl DistanceConfig {
             restitution: 0.45,
             push_out_gain: 0.1 * (9.81 / h).sqrt(),
             surface_offset: 1e-3 * h,
+            field_tolerance: 0.0,
         }
     }
 
@@ -94,7 +103,9 @@ impl DistanceConfig {
             e,
             e > 0.0 && e < d,
             "a positive length below collision_distance",
-        )
+        )?;
+        let f = self.field_tolerance;
+        check("field_tolerance", f, f >= 0.0, "a non-negative length in m")
     }
 }
 
@@ -141,6 +152,7 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
         let len = seg.norm();
         let dir = seg / len;
         let tol = 0.5 * self.config.surface_offset;
+        let near = tol + self.config.field_tolerance;
         let mut s = 0.0;
         let mut last = None;
         for _ in 0..MAX_TRACE {
@@ -149,10 +161,13 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
                 None => s += self.config.collision_distance,
                 Some(q) => {
                     let (n, fd) = self.oriented(&q);
-                    if fd < 0.0 || (q.distance <= tol && dir.dot(&n) < 0.0) {
+                    let entering = q.distance <= near
+                        && dir.dot(&n) < 0.0
+                        && (b - q.closest_point).dot(&n) < 0.0;
+                    if fd < 0.0 || entering {
                         return Some(q);
                     }
-                    s += q.distance.max(tol);
+                    s += (q.distance - self.config.field_tolerance).max(tol);
                     last = Some(q);
                 }
             }
@@ -172,7 +187,7 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
         let mut q = self.field.query(x);
         let len = (*x - x0).norm();
         // A surface point on the segment is within `len` of the new position.
-        let free = q.map_or(cfg.collision_distance, |q| q.distance);
+        let free = q.map_or(cfg.collision_distance, |q| q.distance - cfg.field_tolerance);
         if len > 0.0 && len >= free {
             if let Some(c) = self.trace(x0, x) {
                 let (n, _) = self.oriented(&c);
