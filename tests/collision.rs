@@ -17,7 +17,7 @@ use floodsph::geometry::{SurfaceField, SurfaceQuery, Vec3};
 
 #[test]
 fn falling_cloud_never_leaves_the_box_tank() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         // Speeds up to 8 m/s with dt = 4 ms: steps up to 0.055 m, above d = 0.05.
         let (mut x, mut v) = cloud(2000, 7, 8.0);
@@ -51,7 +51,7 @@ fn falling_cloud_never_leaves_the_box_tank() {
 
 #[test]
 fn particles_thrown_into_corners_and_edges_stay_inside() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = Vec::new();
         let mut v = Vec::new();
@@ -131,7 +131,7 @@ fn fast_jet_does_not_cross_a_thin_wall() {
     let mut mesh = TriMesh::default();
     mesh.add_box(lo, hi, 3, true);
     let distance = DistanceCollider::new(&field, FluidSide::Outside, distance_config()).unwrap();
-    let mesh_field = MeshField::new(&mesh, 10.0);
+    let mesh_field = MeshField::new(&mesh, 10.0).unwrap();
     let distance_mesh =
         DistanceCollider::new(&mesh_field, FluidSide::Outside, distance_config()).unwrap();
     let intersection = IntersectionCollider::new(
@@ -214,7 +214,7 @@ fn fast_jet_does_not_cross_a_thin_wall() {
 
 #[test]
 fn particles_on_faces_edges_vertices_and_coincident_give_no_nan() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = vec![
             Vec3::new(0.5, 0.5, 0.0), // face
@@ -563,7 +563,7 @@ fn bvh_agrees_with_brute_force_on_random_segments() {
 
 #[test]
 fn results_are_identical_with_one_and_two_threads() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let simulate = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -646,7 +646,7 @@ fn bad_parameters_and_meshes_are_refused() {
 #[test]
 fn particles_driven_into_an_acute_edge_stay_inside() {
     let m = wedge_tank();
-    let field = MeshField::new(&m, 10.0);
+    let field = MeshField::new(&m, 10.0).unwrap();
     let config = DistanceConfig::for_support_radius(0.02);
     let distance = DistanceCollider::new(&field, FluidSide::Inside, config).unwrap();
     let intersection = IntersectionCollider::new(

@@ -10,6 +10,7 @@
 //!
 //! Not here: reading meshes (`tobj`, in the preprocess stage), the nearest-face grid.
 
+use crate::bvh::BvhError;
 use crate::geometry::{FaceId, SurfaceField, SurfaceQuery, Vec3};
 
 /// A triangle mesh: vertices (m) and triangles as indices into them.
@@ -240,6 +241,7 @@ pub struct MeshField {
 
 #[derive(Clone, Debug)]
 struct MeshFace {
+    id: FaceId,
     p: [Vec3; 3],
     /// Pseudonormals: the face, its edges (01, 12, 20), its vertices.
     face: Vec3,
@@ -254,9 +256,18 @@ enum Feature {
 }
 
 impl MeshField {
-    /// Panics on an index out of range (test helper: meshes here are generated).
-    pub fn new(mesh: &TriMesh, band: f64) -> Self {
+    /// Errors on a vertex index out of range; skips zero-area triangles (they have no normal).
+    pub fn new(mesh: &TriMesh, band: f64) -> Result<Self, BvhError> {
         use std::collections::HashMap;
+        for (face, t) in mesh.triangles.iter().enumerate() {
+            if let Some(&index) = t.iter().find(|&&i| i as usize >= mesh.vertices.len()) {
+                return Err(BvhError::IndexOutOfRange {
+                    face,
+                    index,
+                    vertex_count: mesh.vertices.len(),
+                });
+            }
+        }
         let key = |v: &Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
         let mut weld: HashMap<[u64; 3], usize> = HashMap::new();
         let ids: Vec<usize> = mesh
@@ -272,8 +283,11 @@ impl MeshField {
         let mut normals = Vec::with_capacity(mesh.triangles.len());
         for t in &mesh.triangles {
             let p = t.map(|i| mesh.vertices[i as usize]);
-            let n = (p[1] - p[0]).cross(&(p[2] - p[0])).normalize();
-            normals.push(n);
+            let Some(n) = (p[1] - p[0]).cross(&(p[2] - p[0])).try_normalize(0.0) else {
+                normals.push(None);
+                continue;
+            };
+            normals.push(Some(n));
             for k in 0..3 {
                 let (a, b, c) = (p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
                 let angle = (b - a).angle(&(c - a));
@@ -286,11 +300,14 @@ impl MeshField {
             .triangles
             .iter()
             .zip(&normals)
-            .map(|(t, n)| {
+            .enumerate()
+            .filter_map(|(id, (t, n))| Some((id, t, (*n)?)))
+            .map(|(id, t, n)| {
                 let w = t.map(|i| ids[i as usize]);
                 MeshFace {
+                    id: FaceId(id as u32),
                     p: t.map(|i| mesh.vertices[i as usize]),
-                    face: *n,
+                    face: n,
                     edges: [0, 1, 2].map(|k| {
                         let (i, j) = (w[k], w[(k + 1) % 3]);
                         edge_n[&(i.min(j), i.max(j))].normalize()
@@ -299,7 +316,7 @@ impl MeshField {
                 }
             })
             .collect();
-        MeshField { faces, band }
+        Ok(MeshField { faces, band })
     }
 }
 
@@ -341,8 +358,8 @@ fn closest_on_triangle(x: &Vec3, p: &[Vec3; 3]) -> (Vec3, Feature) {
 
 impl SurfaceField for MeshField {
     fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
-        let mut best: Option<(f64, usize, Vec3, Vec3)> = None;
-        for (i, f) in self.faces.iter().enumerate() {
+        let mut best: Option<(f64, FaceId, Vec3, Vec3)> = None;
+        for f in &self.faces {
             let (cp, feature) = closest_on_triangle(point, &f.p);
             let d2 = (point - cp).norm_squared();
             if best.is_none_or(|(b, ..)| d2 < b) {
@@ -351,7 +368,7 @@ impl SurfaceField for MeshField {
                     Feature::Edge(k) => f.edges[k],
                     Feature::Vertex(k) => f.vertices[k],
                 };
-                best = Some((d2, i, cp, n));
+                best = Some((d2, f.id, cp, n));
             }
         }
         let (d2, i, cp, n) = best?;
@@ -366,7 +383,7 @@ impl SurfaceField for MeshField {
             signed_distance: sign * distance,
             normal: n,
             closest_point: cp,
-            face: FaceId(i as u32),
+            face: i,
         })
     }
 }
@@ -394,7 +411,7 @@ mod tests {
         let (lo, hi) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 2.0, 0.5));
         let mut m = TriMesh::default();
         m.add_box(lo, hi, 2, true);
-        let mesh = MeshField::new(&m, 100.0);
+        let mesh = MeshField::new(&m, 100.0).unwrap();
         let exact = AabbField::new(vec![(lo, hi)], 100.0);
         let mut s = 1u64;
         for _ in 0..5000 {
