@@ -4,146 +4,20 @@
 //! The particles here do not interact (no SPH): each is integrated by kick-drift-kick leap-frog
 //! under gravity, with the collider called after each drift as the solver does.
 
+mod collision_support;
+
+use collision_support::*;
 use floodsph::bvh::Bvh;
 use floodsph::collision::shapes::{box_query, city, AabbField, MeshField, TriMesh};
 use floodsph::collision::{
-    Collider, CollisionError, CollisionStats, DistanceCollider, DistanceConfig, FluidSide,
-    IntersectionCollider, IntersectionConfig,
+    Collider, CollisionError, DistanceCollider, DistanceConfig, FluidSide, IntersectionCollider,
+    IntersectionConfig,
 };
-use floodsph::geometry::{FaceId, Vec3};
-
-const G: Vec3 = Vec3::new(0.0, 0.0, -9.81);
-
-/// Fixed-sequence generator (SplitMix64): tests are reproducible without a dependency.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn vec(&mut self, lo: f64, hi: f64) -> Vec3 {
-        Vec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
-    }
-}
-
-/// The unit box tank.
-fn tank() -> (Vec3, Vec3) {
-    (Vec3::zeros(), Vec3::repeat(1.0))
-}
-
-fn tank_mesh() -> TriMesh {
-    let (lo, hi) = tank();
-    let mut m = TriMesh::default();
-    m.add_box(lo, hi, 1, true);
-    assert_eq!(m.triangles.len(), 12);
-    m
-}
-
-/// Support radius of the tests' particles, m.
-const H: f64 = 0.05;
-
-fn distance_config() -> DistanceConfig {
-    DistanceConfig::for_support_radius(H)
-}
-
-/// Kick-drift-kick under `gravity` for `steps`, calling `check` after every step.
-#[allow(clippy::too_many_arguments)]
-fn run(
-    collider: &dyn Collider,
-    x: &mut [Vec3],
-    v: &mut [Vec3],
-    gravity: Vec3,
-    dt: f64,
-    steps: usize,
-    mut check: impl FnMut(usize, &[Vec3], &[Vec3]),
-) -> CollisionStats {
-    let mut total = CollisionStats::default();
-    let mut old = x.to_vec();
-    for step in 0..steps {
-        for vi in v.iter_mut() {
-            *vi += 0.5 * dt * gravity;
-        }
-        old.copy_from_slice(x);
-        for (xi, vi) in x.iter_mut().zip(v.iter()) {
-            *xi += dt * vi;
-        }
-        total = total + collider.resolve(&old, x, v, dt);
-        for vi in v.iter_mut() {
-            *vi += 0.5 * dt * gravity;
-        }
-        check(step, x, v);
-    }
-    total
-}
-
-/// How far `p` is outside the tank (0 inside or on it), m.
-fn outside_tank(p: &Vec3) -> f64 {
-    let (lo, hi) = tank();
-    let (sd, _, _) = box_query(&lo, &hi, p);
-    sd.max(0.0)
-}
-
-/// Hit points are `from + t·seg` in f64 on a unit box: roundoff ~1e-16 m. A particle may lie that
-/// close behind a wall it has not hit yet (a corner resolved over the next steps); anything
-/// beyond 1e-12 m is a real escape.
-const ROUNDOFF: f64 = 1e-12;
-
-fn cloud(n: usize, seed: u64, speed: f64) -> (Vec<Vec3>, Vec<Vec3>) {
-    let mut rng = Rng(seed);
-    let x = (0..n).map(|_| rng.vec(0.1, 0.9)).collect();
-    let v = (0..n).map(|_| rng.vec(-speed, speed)).collect();
-    (x, v)
-}
-
-/// The three colliders of the tank: the distance method over the exact box field and over the
-/// brute-force field of the 12-triangle mesh (pseudonormals at edges and vertices, as the grid
-/// answers), and the intersection method over the mesh.
-fn tank_colliders<'a>(
-    field: &'a AabbField,
-    mesh_field: &'a MeshField,
-) -> Vec<(&'static str, Box<dyn Collider + 'a>)> {
-    let m = tank_mesh();
-    vec![
-        (
-            "distance",
-            Box::new(DistanceCollider::new(field, FluidSide::Inside, distance_config()).unwrap()),
-        ),
-        (
-            "distance/mesh",
-            Box::new(
-                DistanceCollider::new(mesh_field, FluidSide::Inside, distance_config()).unwrap(),
-            ),
-        ),
-        (
-            "intersection",
-            Box::new(
-                IntersectionCollider::new(
-                    &m.vertices,
-                    &m.triangles,
-                    FluidSide::Inside,
-                    IntersectionConfig::default(),
-                )
-                .unwrap(),
-            ),
-        ),
-    ]
-}
-
-fn tank_field() -> AabbField {
-    let (lo, hi) = tank();
-    // The band must cover d; every point of the tank is within 0.5 m of a wall.
-    AabbField::new(vec![(lo, hi)], 10.0)
-}
+use floodsph::geometry::{SurfaceField, SurfaceQuery, Vec3};
 
 #[test]
 fn falling_cloud_never_leaves_the_box_tank() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         // Speeds up to 8 m/s with dt = 4 ms: steps up to 0.055 m, above d = 0.05.
         let (mut x, mut v) = cloud(2000, 7, 8.0);
@@ -177,7 +51,7 @@ fn falling_cloud_never_leaves_the_box_tank() {
 
 #[test]
 fn particles_thrown_into_corners_and_edges_stay_inside() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = Vec::new();
         let mut v = Vec::new();
@@ -228,6 +102,26 @@ fn particles_thrown_into_corners_and_edges_stay_inside() {
     }
 }
 
+/// An inexact field: the exact answer with its distance increased by a deterministic amount in
+/// `[0, error]` (a hash of the point).
+struct Overestimating<'a> {
+    exact: &'a AabbField,
+    error: f64,
+}
+
+impl SurfaceField for Overestimating<'_> {
+    fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
+        let mut q = self.exact.query(point)?;
+        let bits = point.x.to_bits()
+            ^ point.y.to_bits().rotate_left(21)
+            ^ point.z.to_bits().rotate_left(42);
+        let extra = self.error * (Rng(bits).next());
+        q.distance += extra;
+        q.signed_distance += extra * q.signed_distance.signum();
+        Some(q)
+    }
+}
+
 /// A slab 1 cm thick (a fifth of h) standing across the x axis, and a jet at it whose steps are
 /// 10 times the slab's thickness.
 #[test]
@@ -237,7 +131,7 @@ fn fast_jet_does_not_cross_a_thin_wall() {
     let mut mesh = TriMesh::default();
     mesh.add_box(lo, hi, 3, true);
     let distance = DistanceCollider::new(&field, FluidSide::Outside, distance_config()).unwrap();
-    let mesh_field = MeshField::new(&mesh, 10.0);
+    let mesh_field = MeshField::new(&mesh, 10.0).unwrap();
     let distance_mesh =
         DistanceCollider::new(&mesh_field, FluidSide::Outside, distance_config()).unwrap();
     let intersection = IntersectionCollider::new(
@@ -247,9 +141,21 @@ fn fast_jet_does_not_cross_a_thin_wall() {
         IntersectionConfig::default(),
     )
     .unwrap();
-    let colliders: [(&str, &dyn Collider); 3] = [
+    // A field that over-reports the distance by up to 3 slab thicknesses (as a grid pointing to
+    // a near-nearest face may), with the collider told the bound.
+    let sloppy = Overestimating {
+        exact: &field,
+        error: 0.03,
+    };
+    let config = DistanceConfig {
+        field_tolerance: 0.03,
+        ..distance_config()
+    };
+    let distance_sloppy = DistanceCollider::new(&sloppy, FluidSide::Outside, config).unwrap();
+    let colliders: [(&str, &dyn Collider); 4] = [
         ("distance", &distance),
         ("distance/mesh", &distance_mesh),
+        ("distance/inexact", &distance_sloppy),
         ("intersection", &intersection),
     ];
     for (name, collider) in colliders {
@@ -308,7 +214,7 @@ fn fast_jet_does_not_cross_a_thin_wall() {
 
 #[test]
 fn particles_on_faces_edges_vertices_and_coincident_give_no_nan() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let mut x = vec![
             Vec3::new(0.5, 0.5, 0.0), // face
@@ -433,17 +339,13 @@ fn reflection_never_increases_the_normal_speed() {
                 rng.range(-5.0, -0.01),
             );
             let dt = rng.range(1e-4, 2e-2);
-            for collider in [&ground as &dyn Collider, &distance] {
+            // The intersection method acts on hits only; the distance method on all of these
+            // (they end within d of the ground).
+            for (collider, hits_only) in [(&ground as &dyn Collider, true), (&distance, false)] {
                 let mut x = [x0 + v * dt];
                 let mut vel = [v];
                 collider.resolve(&[x0], &mut x, &mut vel, dt);
-                // The intersection method acts on hits only; the distance method on all of these
-                // (they end within d of the ground).
-                if std::ptr::eq(
-                    collider as *const dyn Collider as *const u8,
-                    &ground as *const _ as *const u8,
-                ) && x0.z + v.z * dt > 0.0
-                {
+                if hits_only && x0.z + v.z * dt > 0.0 {
                     assert_eq!(vel[0], v, "no hit, yet the velocity changed");
                     continue;
                 }
@@ -501,8 +403,8 @@ fn eq20_push_out_adds_the_documented_kick() {
     );
 }
 
-/// The default push-out keeps a resting layer hovering near `d` (module docs: lift d/200 per
-/// kick), at two time steps a factor 10 apart.
+/// The default push-out keeps a layer dropped on the floor hovering near `d`, calm, at two time
+/// steps a factor 10 apart (the hover model of distance.rs's module docs).
 #[test]
 fn resting_layer_hovers_near_d_and_stays_calm() {
     let field = tank_field();
@@ -661,7 +563,7 @@ fn bvh_agrees_with_brute_force_on_random_segments() {
 
 #[test]
 fn results_are_identical_with_one_and_two_threads() {
-    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0));
+    let (field, mesh_field) = (tank_field(), MeshField::new(&tank_mesh(), 10.0).unwrap());
     for (name, collider) in tank_colliders(&field, &mesh_field) {
         let simulate = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -739,5 +641,73 @@ fn bad_parameters_and_meshes_are_refused() {
         floodsph::cli::chain(&err),
         "building the collision mesh: triangle 3 refers to vertex 99, but the mesh has 24 vertices"
     );
-    let _ = FaceId(0);
+}
+
+#[test]
+fn particles_driven_into_an_acute_edge_stay_inside() {
+    let m = wedge_tank();
+    let field = MeshField::new(&m, 10.0).unwrap();
+    let config = DistanceConfig::for_support_radius(0.02);
+    let distance = DistanceCollider::new(&field, FluidSide::Inside, config).unwrap();
+    let intersection = IntersectionCollider::new(
+        &m.vertices,
+        &m.triangles,
+        FluidSide::Inside,
+        IntersectionConfig::default(),
+    )
+    .unwrap();
+    let colliders: [(&str, &dyn Collider); 2] = [
+        ("distance/mesh", &distance),
+        ("intersection", &intersection),
+    ];
+    for (name, collider) in colliders {
+        let mut rng = Rng(31);
+        let n = 1000;
+        // Released in the wide part of the wedge, thrown at the apex edge (y = 0) at up to
+        // 20 m/s, with a pull towards it (a "gravity" along −y).
+        let mut x: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(0.1, 0.9),
+                    rng.range(0.6, 0.9),
+                    0.5 + rng.range(-0.05, 0.05),
+                )
+            })
+            .collect();
+        let mut v: Vec<Vec3> = (0..n)
+            .map(|_| {
+                Vec3::new(
+                    rng.range(-1.0, 1.0),
+                    -rng.range(2.0, 20.0),
+                    rng.range(-3.0, 3.0),
+                )
+            })
+            .collect();
+        let mut worst: f64 = 0.0;
+        let stats = run(
+            collider,
+            &mut x,
+            &mut v,
+            Vec3::new(0.0, -30.0, 0.0),
+            2e-3,
+            800,
+            |_, x, v| {
+                for (p, u) in x.iter().zip(v) {
+                    assert!(
+                        p.iter().chain(u.iter()).all(|c| c.is_finite()),
+                        "{name}: NaN"
+                    );
+                    worst = worst.max(outside_convex(&m, p));
+                }
+            },
+        );
+        assert!(
+            worst <= ROUNDOFF,
+            "{name}: a particle got {worst} m outside the wedge"
+        );
+        // The pull packed them into the apex: the acute corner was exercised.
+        let near_apex = x.iter().filter(|p| p.y < 0.1).count();
+        assert!(near_apex > n / 2, "{name}: only {near_apex} near the apex");
+        eprintln!("{name}: {stats:?}");
+    }
 }
