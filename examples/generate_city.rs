@@ -11,8 +11,9 @@
 //! cargo run --release --example generate_city -- 7 scenes/city/city.obj
 //! ```
 //!
-//! Layout (x east, OBJ y up, OBJ z south; metres): the reservoir strip x ∈ [0, 40) is open
-//! ground where the scene places the body of water; the district x ∈ [40, 170] × z ∈ [0, 120] is
+//! Layout (metres, in the toolkit's Z-up world after `--up-axis y`, where OBJ (x, y, z) becomes
+//! (x, −z, y)): the ground is x ∈ [0, 170] × y ∈ [0, 120] at z = 0; the reservoir strip
+//! x ∈ [0, 40) is open ground where the scene places the body of water; the district beyond is
 //! a 4 × 4 grid of city blocks separated by streets 10 m wide, each block holding 2–6 buildings
 //! of varied footprints and heights.
 
@@ -56,7 +57,10 @@ struct Obj {
 }
 
 impl Obj {
+    /// Writes a vertex shifted by −GROUND_Z along OBJ z, so that the Z-up world (where OBJ z
+    /// becomes −y) has the district at y ∈ [0, GROUND_Z].
     fn vertex(&mut self, x: f64, y: f64, z: f64) -> usize {
+        let z = z - GROUND_Z;
         writeln!(self.text, "v {x:.3} {y:.3} {z:.3}").unwrap();
         self.vertices += 1;
         self.vertices

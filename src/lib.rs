@@ -23,5 +23,6 @@ pub mod neighbours;
 pub mod particles;
 pub mod progress;
 pub mod scene;
+pub mod simulation;
 pub mod solver;
 pub mod surface_mesh;

@@ -25,28 +25,27 @@
 //!      the outgoing direction is flatter than the incoming one (`tan φ_r = tan φ_i / c_R`), which
 //!      is the paper's `φ_r > φ_i`; this is also Eq 19 at zero penetration, so both methods share
 //!      one restitution constant;
-//!    - then the push-out of Eq 20, `v ← v + c (2d − dist) n`, for every particle closer than `d`
-//!      (moving in or out: the paper adds it to fight creeping under gravity and pressure).
+//!    - then the push-out of Eq 20 for every particle closer than `d` (moving in or out: the
+//!      paper adds it to fight creeping under gravity and pressure), applied as an acceleration:
+//!      `v ← v + c (2d − dist) n Δt`.
 //!
-//! # Units of the push-out gain `c`
-//! Eq 20 adds `c (2d − dist)` to a velocity once per collision pass, so `c` is a velocity gain in
-//! 1/s: the kick is between `c·d` (at the edge of the band) and `2c·d` (on the surface). Because it
-//! is applied every pass, the implied acceleration is `c (2d − dist) / Δt`: halving Δt doubles the
-//! push, as in the paper's formula. Consequences, measured in `tests/collision.rs`:
-//! - a particle that falls onto the floor under gravity ends hovering at `≈ d` from it: it enters
-//!   the band at speed `w`, is reflected to `c_R w` and pushed out over a penetration `≈ w Δt`
-//!   with acceleration `≈ c d / Δt`, so `w² ≈ c_R² w² + 2 c d w`, `w ≈ 2cd / (1 − c_R²)`,
-//!   independent of Δt; it rises `w²/(2g)` above `d`;
-//! - a particle *placed* deep in the band (e.g. an initial fluid block touching the floor) is
-//!   thrown out hard, since the acceleration scales as `1/Δt` (from rest at `d/2` with the
-//!   defaults, `d = 0.05 m`, Δt = 10⁻⁴ s: 6.5 m/s). Start fluid blocks at least `d` from walls.
+//! # Units of the push-out gain `c`: 1/s², a spring, not a per-pass kick
+//! Read literally, Eq 20 adds `c (2d − dist)` to the velocity once per pass, so its implied
+//! acceleration `c (2d − dist)/Δt` grows as the step shrinks: measured here, a fluid block whose
+//! bottom layer starts at `d/4` from the floor (every lattice block standing on a wall does)
+//! is thrown off it at several m/s within a few hundred steps of 0.4 ms, and a dam break's front
+//! ran twice as fast as the experiments. floodsph therefore multiplies the push-out by `Δt`: `c`
+//! is the stiffness of a spring per unit mass, in 1/s², the result is the same at any time step
+//! (the adaptive stepping changes Δt every step), and the paper's per-pass form is `c_paper =
+//! c Δt`.
 //!
-//! Default `c = 0.1 √(g/d)` (g = 9.81 m/s²): the kick at the band's edge is `c·d = 0.1 √(g d)`,
-//! the hover speed `w ≈ 0.25 √(g d)` and the hover lift `≈ d/32` (measured at d = 0.05 m: speeds
-//! 0.13–0.18 m/s, heights within `[0.997 d, 1.033 d]`, for Δt = 10⁻⁴ and 10⁻³ s). In the solver
-//! the pressure of the column above presses the bottom layer into the band; the push-out then
-//! balances it at `dist = 2d − a Δt / c` for a wall-ward acceleration `a`, and the projection of
-//! step 2 guarantees that no particle leaks whatever `c`.
+//! The spring must hold the bottom layer of a column of height `H` off the floor: without
+//! boundary particles, that layer has no neighbours below, so the pressure of the column above
+//! presses it into the band with an acceleration of order `g H / h`; with gravity it needs
+//! `c d ≳ g (1 + H/h)`. The default (the scene derives it from its fluid height, see
+//! `docs/scene.md`) is twice that, `c = 2 g (1 + H/h) / d`; [`DistanceConfig::for_support_radius`]
+//! takes `H = h`. Its period `2π/√c` (77 ms for the box tank) is resolved by any stable SPH step.
+//! Whatever `c`, the projection of step 2 guarantees that no particle leaks.
 //!
 //! Not here: the nearest-face grid itself (another module implements [`SurfaceField`]).
 
@@ -66,7 +65,7 @@ pub struct DistanceConfig {
     pub collision_distance: f64,
     /// `c_R`, in [0, 1]: normal-velocity restitution of the reflection (paper's 0.45).
     pub restitution: f64,
-    /// `c`, 1/s: velocity gain of the push-out, Eq 20 (see the module docs for the default).
+    /// `c`, 1/s²: stiffness of the push-out spring, Eq 20 × Δt (see the module docs).
     pub push_out_gain: f64,
     /// `ε`, m: how far on the fluid side a projected particle is put, in (0, d).
     pub surface_offset: f64,
@@ -84,7 +83,7 @@ impl DistanceConfig {
         DistanceConfig {
             collision_distance: h,
             restitution: 0.45,
-            push_out_gain: 0.1 * (9.81 / h).sqrt(),
+            push_out_gain: 4.0 * 9.81 / h,
             surface_offset: 1e-3 * h,
             field_tolerance: 0.0,
         }
@@ -96,7 +95,7 @@ impl DistanceConfig {
         let r = self.restitution;
         check("restitution", r, (0.0..=1.0).contains(&r), "in [0, 1]")?;
         let c = self.push_out_gain;
-        check("push_out_gain", c, c >= 0.0, "a non-negative gain in 1/s")?;
+        check("push_out_gain", c, c >= 0.0, "a non-negative stiffness in 1/s²")?;
         let e = self.surface_offset;
         check(
             "surface_offset",
@@ -181,7 +180,7 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
         ((b - q.closest_point).dot(&n) < 0.0).then_some(q)
     }
 
-    fn resolve_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3) -> Outcome {
+    fn resolve_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3, dt: f64) -> Outcome {
         let cfg = &self.config;
         let mut out = Outcome::default();
         let mut q = self.field.query(x);
@@ -222,7 +221,7 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
             let (n, fd) = self.oriented(&qq);
             if fd < cfg.collision_distance {
                 out.reflected |= reflect_into(v, &n, cfg.restitution);
-                *v += cfg.push_out_gain * (2.0 * cfg.collision_distance - fd) * n;
+                *v += cfg.push_out_gain * (2.0 * cfg.collision_distance - fd) * dt * n;
                 out.pushed_out = cfg.push_out_gain > 0.0;
             }
         }
@@ -236,10 +235,10 @@ impl<F: SurfaceField> Collider for DistanceCollider<'_, F> {
         old_positions: &[Vec3],
         positions: &mut [Vec3],
         velocities: &mut [Vec3],
-        _dt: f64,
+        dt: f64,
     ) -> CollisionStats {
         resolve_each(old_positions, positions, velocities, |x0, x, v| {
-            self.resolve_one(x0, x, v)
+            self.resolve_one(x0, x, v, dt)
         })
     }
 }

@@ -2,8 +2,9 @@
 //!
 //! Why it exists: every run starts from particles at rest on a cubic lattice of pitch
 //! `particle_spacing` (so that each particle's mass `ρ0 s³` gives the rest density). The lattice
-//! is anchored at `domain.min` and cell-centred: site `(i, j, k)` is at
-//! `domain.min + (i + ½, j + ½, k + ½) s`. A block takes the sites whose centres lie in
+//! is anchored at the first fluid block's `min` corner and cell-centred: site `(i, j, k)` is at
+//! `fluid[0].min + (i + ½, j + ½, k + ½) s`, so a block standing on a wall starts half a spacing
+//! off it (its true boundary is the wall) whatever the domain box. A block takes the sites whose centres lie in
 //! `[min, max)`, so a block `[0, L]` holds `L / s` layers and two blocks sharing a face share no
 //! site; sites of overlapping blocks are kept once, by the first block (deterministic, no hash
 //! set: a site is skipped when it lies in an earlier block's index range).
@@ -38,13 +39,19 @@ impl IndexBox {
 /// side of `max`.
 fn index_box(scene: &Scene, index: usize) -> IndexBox {
     let s = scene.particle_spacing;
-    let origin = scene.domain.min;
+    let origin = lattice_origin(scene);
     let block = &scene.fluid[index];
     let first = |value: f64, axis: usize| ((value - origin[axis]) / s - 0.5 - 1e-9).ceil() as i64;
     IndexBox {
         low: [0, 1, 2].map(|a| first(block.min[a], a)),
         high: [0, 1, 2].map(|a| first(block.max[a], a)),
     }
+}
+
+/// The corner the lattice is anchored at: the first block's `min` (the domain's when there is
+/// no fluid, which yields no sites anyway).
+fn lattice_origin(scene: &Scene) -> [f64; 3] {
+    scene.fluid.first().map_or(scene.domain.min, |block| block.min)
 }
 
 /// Sites of block `index` on their own (before removing overlaps).
@@ -91,7 +98,7 @@ pub(crate) fn particle_count(scene: &Scene) -> u64 {
 
 pub(crate) fn fluid_positions(scene: &Scene) -> Vec<Vec3> {
     let s = scene.particle_spacing;
-    let origin = Vec3::from(scene.domain.min);
+    let origin = Vec3::from(lattice_origin(scene));
     let mut positions = Vec::with_capacity(particle_count(scene) as usize);
     for_each_site(scene, |[i, j, k]| {
         positions.push(origin + Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * s);

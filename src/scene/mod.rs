@@ -192,7 +192,7 @@ pub struct Collision {
     pub method: CollisionMethod,
     /// c_R in [0, 1].
     pub restitution: f64,
-    /// c of Eq 20, 1/s (distance method).
+    /// c of Eq 20 as a spring stiffness, 1/s² (distance method; applied × Δt).
     pub push_out: f64,
     /// d, m: the distance method acts closer than this.
     pub distance: f64,
@@ -373,7 +373,7 @@ impl Scene {
     }
 
     /// The initial particle positions: a cubic lattice of pitch `particle_spacing` anchored at
-    /// `domain.min` (cell-centred: a block `[0, L]` holds `L / spacing` layers), each block
+    /// the first fluid block's `min` corner (cell-centred: a block `[0, L]` holds `L / spacing` layers), each block
     /// filled with the lattice sites whose centres lie inside it. A site shared by overlapping
     /// blocks is kept once, by the first block listing it. Order: block by block, x fastest,
     /// then y, then z; the index is the particle's id.

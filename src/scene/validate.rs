@@ -10,8 +10,9 @@
 //! - `linear` `stiffness` = c² with that same c (dp/dρ = c²);
 //! - adaptive time stepping by CFL 0.4 and force factor 0.25 (Monaghan 1992), at most one frame
 //!   interval;
-//! - collision distance d = h (METHOD.md section 3), c_R = 0.45, push-out c = sqrt(|g| / d) (the
-//!   push-out speed at distance d, c·d = sqrt(g d), is the speed gained by falling through d/2);
+//! - collision distance d = h (METHOD.md section 3), c_R = 0.45, push-out spring
+//!   c = 2 |g| (1 + H/h) / d in 1/s² (it holds the bottom layer of a column of height H off the
+//!   floor against gravity and the column's pressure: see src/collision/distance.rs);
 //! - grid cell = h / 2, grid band = 2 d.
 //!
 //! Each check names the full dotted key and what was expected, on one line.
@@ -218,7 +219,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
 
     let (model, collision) = match raw.model {
         Some(model) => {
-            let collision = resolve_collision(&raw.collision, check, &physics)?;
+            let collision = resolve_collision(&raw.collision, check, &physics, &fluid)?;
             let model = resolve_model(model, check, &directory, &physics, &collision)?;
             (Some(model), Some(collision))
         }
@@ -362,8 +363,7 @@ fn resolve_equation_of_state(
     fluid: &[Aabb],
 ) -> Result<EquationOfState> {
     const KEY: &str = "physics.equation_of_state";
-    let height = fluid.iter().map(|b| b.max[2]).fold(f64::MIN, f64::max)
-        - fluid.iter().map(|b| b.min[2]).fold(f64::MAX, f64::min);
+    let height = fluid_height(fluid);
     let derived_speed = |key: &str| -> Result<f64> {
         let c = 10.0 * (2.0 * g * height).sqrt();
         if c > 0.0 && c.is_finite() {
@@ -467,10 +467,18 @@ fn resolve_time_stepping(
     }
 }
 
+/// Highest block top minus lowest block bottom, m (0 without fluid).
+fn fluid_height(fluid: &[Aabb]) -> f64 {
+    let top = fluid.iter().map(|b| b.max[2]).fold(f64::MIN, f64::max);
+    let bottom = fluid.iter().map(|b| b.min[2]).fold(f64::MAX, f64::min);
+    (top - bottom).max(0.0)
+}
+
 fn resolve_collision(
     raw: &super::schema::CollisionFile,
     check: &Checker<'_>,
     physics: &Physics,
+    fluid: &[Aabb],
 ) -> Result<Collision> {
     let c = raw;
     let distance = match c.distance {
@@ -485,8 +493,8 @@ fn resolve_collision(
             None => 0.45,
         },
         push_out: match c.push_out {
-            Some(value) => check.non_negative("collision.push_out", value, "1/s")?,
-            None => (g / distance).sqrt(),
+            Some(value) => check.non_negative("collision.push_out", value, "1/s²")?,
+            None => 2.0 * g * (1.0 + fluid_height(fluid) / physics.support_radius) / distance,
         },
         distance,
     })

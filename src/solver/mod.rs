@@ -70,6 +70,9 @@ impl From<NeighbourError> for SolverError {
 pub struct StepStats {
     /// Particles removed for leaving the domain box in this step.
     pub removed: usize,
+    /// Of those, particles whose position or velocity was not finite (a blow-up, which the
+    /// driver reports rather than counting as an outflow).
+    pub non_finite: usize,
     /// Particles left.
     pub particles: usize,
     /// Largest `|v|`, m/s, at the end of the step.
@@ -151,10 +154,11 @@ impl Solver {
     /// (the cell-index key budget), and computes density, pressure and accelerations: the
     /// state [`step`](Self::step) starts from. Call again after adding particles.
     pub fn initialise(&mut self, particles: &mut Particles) -> Result<StepStats, SolverError> {
-        let removed = self.remove_outside(particles);
+        let (removed, non_finite) = self.remove_outside(particles);
         self.search.reserve(particles.len())?;
         self.update(particles)?;
         self.last.removed = removed;
+        self.last.non_finite = non_finite;
         Ok(self.last)
     }
 
@@ -196,13 +200,14 @@ impl Solver {
             &mut particles.velocity,
             dt,
         );
-        let removed = self.remove_outside(particles);
+        let (removed, non_finite) = self.remove_outside(particles);
         if let Err(error) = self.update_forces(particles) {
             panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
         }
         kick(&mut particles.velocity, &self.acceleration, half);
         self.measure(particles);
         self.last.removed = removed;
+        self.last.non_finite = non_finite;
         self.last.collisions = collision.corrected;
         self.last
     }
@@ -274,19 +279,31 @@ impl Solver {
     }
 
     /// Removes particles outside the domain box or with a non-finite position.
-    fn remove_outside(&mut self, particles: &mut Particles) -> usize {
+    /// Removes particles outside the domain box or with a non-finite position or velocity;
+    /// returns (removed, of which non-finite).
+    fn remove_outside(&mut self, particles: &mut Particles) -> (usize, usize) {
         let (min, max) = (self.domain_min, self.domain_max);
         self.keep.clear();
         particles
             .position
             .par_iter()
-            .map(|x| (0..3).all(|a| x[a] >= min[a] && x[a] <= max[a]))
+            .zip(particles.velocity.par_iter())
+            .map(|(x, v)| {
+                v.iter().all(|c| c.is_finite()) && (0..3).all(|a| x[a] >= min[a] && x[a] <= max[a])
+            })
             .collect_into_vec(&mut self.keep);
         let removed = self.keep.iter().filter(|&&k| !k).count();
-        if removed > 0 {
-            particles.retain(&self.keep);
+        if removed == 0 {
+            return (0, 0);
         }
-        removed
+        let non_finite = particles
+            .position
+            .iter()
+            .zip(&particles.velocity)
+            .filter(|(x, v)| !(x.iter().all(|c| c.is_finite()) && v.iter().all(|c| c.is_finite())))
+            .count();
+        particles.retain(&self.keep);
+        (removed, non_finite)
     }
 }
 

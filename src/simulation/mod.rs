@@ -1,0 +1,317 @@
+//! The `simulate` stage: a scene, advanced in time by the SPH solver, written as Parquet frames.
+//!
+//! Why it exists: it is the one place that knows the order of a run: check every input (scene,
+//! mesh, grid, initial fluid) before writing anything, then step the solver, write frame `i` at
+//! exactly `t = i / fps` (the step before a frame is shortened to land on it), checkpoint after
+//! every frame, and stop with a clear error on a blow-up, keeping what was written.
+//!
+//! Resume: after each frame, `OUT/_checkpoint.bin` holds the exact f64 state in the solver's
+//! memory order. [`Solver::initialise`] recomputes density and forces from it exactly as the end
+//! of the interrupted step did (the particles are already in cell order, so the neighbour sort
+//! is the identity), so a resumed run writes the same bytes as an uninterrupted one.
+//!
+//! Blow-up: a non-finite position or velocity, or a speed beyond the speed of sound of the
+//! equation of state (a weakly compressible fluid assumes Mach ≲ 0.1: Mach 1 means the
+//! integration has broken down), stops the run with the frame and time.
+//!
+//! What it does not do: inflow/outflow of fluid, moving obstacles.
+
+pub mod setup;
+
+use crate::cli::{Classify, ExitKind};
+use crate::collision::CollisionError;
+use crate::distance_grid::GridError;
+use crate::frames::{Checkpoint, FrameWriter, FramesError};
+use crate::mesh::MeshError;
+use crate::particles::Particles;
+use crate::progress::Progress;
+use crate::scene::Scene;
+use crate::solver::{Solver, SolverError, StepStats};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// How to run a scene.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// The frames directory.
+    pub output: PathBuf,
+    /// Replaces the scene's `model.grid` path.
+    pub grid: Option<PathBuf>,
+    /// Continue from `OUT/_checkpoint.bin` instead of starting over.
+    pub resume: bool,
+    /// No progress bar and no summary line.
+    pub quiet: bool,
+}
+
+/// What a finished run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    pub particles_initial: usize,
+    pub particles_final: usize,
+    /// Frames written by this invocation (a resumed run counts only its own).
+    pub frames_written: u32,
+    pub last_frame: u32,
+    /// Solver steps of this invocation.
+    pub steps: u64,
+    /// Particles removed for leaving the domain, over the whole run.
+    pub removed: u64,
+    pub wall_time: Duration,
+    /// Σ particles over this invocation's steps.
+    pub particle_steps: u64,
+    /// Mean neighbours per particle over the run (from the last step).
+    pub mean_neighbours: f64,
+    /// Largest relative density error seen, `|ρ − ρ0| / ρ0`.
+    pub max_density_error: f64,
+}
+
+impl RunSummary {
+    /// The one-line summary `simulate` prints.
+    pub fn line(&self) -> String {
+        let seconds = self.wall_time.as_secs_f64();
+        let rate = if seconds > 0.0 {
+            self.particle_steps as f64 / seconds
+        } else {
+            0.0
+        };
+        format!(
+            "simulate: {} particles ({} at the end), {} frames (last {}), {} steps, {:.2} s wall, \
+             {:.3} M particle-steps/s, {} removed, {:.1} neighbours, max density error {:.2} %",
+            self.particles_initial,
+            self.particles_final,
+            self.frames_written,
+            self.last_frame,
+            self.steps,
+            seconds,
+            rate / 1e6,
+            self.removed,
+            self.mean_neighbours,
+            100.0 * self.max_density_error
+        )
+    }
+}
+
+/// Why a run could not start or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulationError {
+    #[error("model mesh")]
+    Mesh(#[source] MeshError),
+    #[error("grid {}", path.display())]
+    Grid {
+        path: PathBuf,
+        #[source]
+        source: GridError,
+    },
+    #[error("grid {}: {message}", path.display())]
+    StaleGrid { path: PathBuf, message: String },
+    #[error("collision")]
+    Collision(#[source] CollisionError),
+    #[error("solver")]
+    Solver(#[source] SolverError),
+    #[error("fluid: {inside} of {total} particles start inside the model (fluid_side = {side}): move the fluid blocks out of it")]
+    FluidInsideModel {
+        inside: usize,
+        total: usize,
+        side: &'static str,
+    },
+    #[error("the scene has no fluid: every fluid block is empty at particle_spacing {spacing} m")]
+    NoFluid { spacing: f64 },
+    #[error(transparent)]
+    Frames(#[from] FramesError),
+    #[error("blow-up while computing frame {frame} at t = {time:.6} s (step {step}): {reason}; frames up to {written} are kept (try adaptive time stepping or a smaller dt)")]
+    BlowUp {
+        frame: u32,
+        time: f64,
+        step: u64,
+        written: u32,
+        reason: String,
+    },
+}
+
+impl Classify for SimulationError {
+    fn exit_kind(&self) -> ExitKind {
+        match self {
+            SimulationError::Mesh(e) => e.exit_kind(),
+            SimulationError::Grid { source, .. } => source.exit_kind(),
+            SimulationError::Collision(e) => e.exit_kind(),
+            SimulationError::Solver(e) => e.exit_kind(),
+            SimulationError::Frames(e) => e.exit_kind(),
+            SimulationError::StaleGrid { .. }
+            | SimulationError::FluidInsideModel { .. }
+            | SimulationError::NoFluid { .. } => ExitKind::BadInput,
+            SimulationError::BlowUp { .. } => ExitKind::Runtime,
+        }
+    }
+}
+
+/// Where a run is in simulated time.
+struct Clock {
+    frame: u32,
+    time: f64,
+    step: u64,
+    removed: u64,
+}
+
+/// Runs `scene` to its end (or resumes it), writing frames into `options.output`.
+pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, SimulationError> {
+    let obstacle = setup::load_obstacle(scene, options.grid.as_deref())?;
+    let collider = setup::collider(scene, obstacle.as_ref())?;
+    let domain = (scene.domain.min(), scene.domain.max());
+    let mut solver = Solver::new(
+        setup::fluid_parameters(scene),
+        setup::neighbour_method(scene),
+        domain.0,
+        domain.1,
+    )
+    .map_err(SimulationError::Solver)?;
+    let stepping = setup::time_stepping(scene);
+    let speed_limit = setup::speed_of_sound(scene);
+
+    let (mut particles, mut clock, mut writer) = if options.resume {
+        let checkpoint = Checkpoint::load(&options.output, scene)?;
+        let writer = FrameWriter::resume(&options.output, scene, checkpoint.frame + 1)?;
+        let clock = Clock {
+            frame: checkpoint.frame,
+            time: checkpoint.time,
+            step: checkpoint.step,
+            removed: checkpoint.removed,
+        };
+        (checkpoint.particles, clock, writer)
+    } else {
+        let positions = scene.fluid_positions();
+        if positions.is_empty() {
+            return Err(SimulationError::NoFluid {
+                spacing: scene.particle_spacing,
+            });
+        }
+        if let Some(obstacle) = &obstacle {
+            let inside = setup::count_inside(obstacle, &positions)?;
+            if inside > 0 {
+                return Err(SimulationError::FluidInsideModel {
+                    inside,
+                    total: positions.len(),
+                    side: match obstacle.side {
+                        crate::collision::FluidSide::Inside => "inside",
+                        crate::collision::FluidSide::Outside => "outside",
+                    },
+                });
+            }
+        }
+        let particles = Particles::at_rest(positions, scene.physics.rest_density);
+        let writer = FrameWriter::new(&options.output, scene)?;
+        let clock = Clock {
+            frame: 0,
+            time: 0.0,
+            step: 0,
+            removed: 0,
+        };
+        (particles, clock, writer)
+    };
+    let particles_initial = particles.len();
+    let first = solver
+        .initialise(&mut particles)
+        .map_err(SimulationError::Solver)?;
+    clock.removed += first.removed as u64;
+    if !options.resume {
+        writer.write_frame(0, 0.0, &particles)?;
+        save_checkpoint(&options.output, scene, &clock, &particles)?;
+    }
+
+    let last_frame = scene.frame_count() - 1;
+    let progress = Progress::new(last_frame as u64, "frames", options.quiet);
+    progress.set_position(clock.frame as u64);
+    let mut frames_written = u32::from(!options.resume);
+    let (mut steps, mut particle_steps) = (0u64, 0u64);
+    let mut last = first;
+    let mut max_density_error = first.max_density_error;
+    while clock.frame < last_frame {
+        let target = scene.frame_time(clock.frame + 1);
+        loop {
+            let remaining = target - clock.time;
+            let dt = solver.next_dt(&stepping);
+            // Land exactly on the frame time; split the last stretch evenly rather than leave
+            // a sliver of a step, which would only add work.
+            let (dt, lands) = if dt >= remaining {
+                (remaining, true)
+            } else if dt > 0.5 * remaining {
+                (0.5 * remaining, false)
+            } else {
+                (dt, false)
+            };
+            last = solver.step(&mut particles, dt, collider.as_ref());
+            clock.time = if lands { target } else { clock.time + dt };
+            clock.step += 1;
+            clock.removed += last.removed as u64;
+            steps += 1;
+            particle_steps += particles.len() as u64;
+            max_density_error = max_density_error.max(last.max_density_error);
+            if let Some(reason) = blow_up(&last, speed_limit) {
+                return Err(SimulationError::BlowUp {
+                    frame: clock.frame + 1,
+                    time: clock.time,
+                    step: clock.step,
+                    written: clock.frame,
+                    reason,
+                });
+            }
+            if lands {
+                break;
+            }
+        }
+        clock.frame += 1;
+        writer.write_frame(clock.frame, clock.time, &particles)?;
+        save_checkpoint(&options.output, scene, &clock, &particles)?;
+        frames_written += 1;
+        progress.set_position(clock.frame as u64);
+        progress.set_message(format!("t = {:.3} s, {} particles", clock.time, particles.len()));
+    }
+    let summary = RunSummary {
+        particles_initial,
+        particles_final: particles.len(),
+        frames_written,
+        last_frame,
+        steps,
+        removed: clock.removed,
+        wall_time: progress.elapsed(),
+        particle_steps,
+        mean_neighbours: last.mean_neighbours(),
+        max_density_error,
+    };
+    progress.finish(summary.line());
+    Ok(summary)
+}
+
+/// Why the state after a step is not a fluid any more, if it is not.
+fn blow_up(stats: &StepStats, speed_limit: f64) -> Option<String> {
+    if stats.non_finite > 0 {
+        return Some(format!(
+            "{} particles have a non-finite position or velocity",
+            stats.non_finite
+        ));
+    }
+    if !stats.max_speed.is_finite() || stats.max_speed > speed_limit {
+        return Some(format!(
+            "speed {:.3e} m/s exceeds the speed of sound {:.3} m/s of the equation of state",
+            stats.max_speed, speed_limit
+        ));
+    }
+    None
+}
+
+fn save_checkpoint(
+    dir: &Path,
+    scene: &Scene,
+    clock: &Clock,
+    particles: &Particles,
+) -> Result<(), SimulationError> {
+    Checkpoint {
+        scene_hash: scene.hash(),
+        frame: clock.frame,
+        time: clock.time,
+        step: clock.step,
+        removed: clock.removed,
+        particles: particles.clone(),
+        solver_state: Vec::new(),
+    }
+    .save(dir)?;
+    Ok(())
+}

@@ -1,0 +1,226 @@
+//! From a validated [`Scene`] to the pieces a run is made of: the solver's parameters, the
+//! obstacle (mesh + nearest-face grid, checked against each other) and its collider.
+//!
+//! Why it exists: the scene file speaks the user's language (blocks, defaults, paths); the
+//! solver and colliders take plain parameters. Every check that can refuse a run (a stale grid, a
+//! grid band narrower than the collision distance, fluid created inside the model) happens here,
+//! before any output is written.
+
+use super::SimulationError;
+use crate::collision::{
+    Collider, DistanceCollider, DistanceConfig, FluidSide, IntersectionCollider,
+    IntersectionConfig, NoCollider,
+};
+use crate::bvh::Bvh;
+use crate::distance_grid::DistanceGrid;
+use crate::geometry::Vec3;
+use crate::mesh::{load_obj, ObjOptions, UpAxis};
+use crate::scene::{self, CollisionMethod, Scene};
+use crate::solver::{FluidParameters, NeighbourMethod, SurfaceTension, TimeStepping};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// The solver's view of the scene's physics.
+pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
+    let physics = &scene.physics;
+    FluidParameters {
+        rest_density: physics.rest_density,
+        particle_mass: physics.particle_mass,
+        support_radius: physics.support_radius,
+        viscosity: physics.viscosity,
+        artificial_viscosity: physics.artificial_viscosity,
+        surface_tension: physics.surface_tension.map(|t| SurfaceTension {
+            coefficient: t.coefficient,
+            threshold: t.threshold,
+        }),
+        equation_of_state: match physics.equation_of_state {
+            scene::EquationOfState::Linear { stiffness } => {
+                crate::eos::EquationOfState::Linear { stiffness }
+            }
+            scene::EquationOfState::Tait {
+                speed_of_sound,
+                gamma,
+            } => crate::eos::EquationOfState::Tait {
+                speed_of_sound,
+                gamma,
+            },
+        },
+        gravity: scene.gravity(),
+    }
+}
+
+pub fn time_stepping(scene: &Scene) -> TimeStepping {
+    match scene.time_stepping {
+        scene::TimeStepping::Fixed { dt } => TimeStepping::Fixed { dt },
+        scene::TimeStepping::Adaptive {
+            cfl,
+            force_factor,
+            max_dt,
+        } => TimeStepping::Adaptive {
+            cfl,
+            force_factor,
+            max_dt,
+        },
+    }
+}
+
+pub fn neighbour_method(scene: &Scene) -> NeighbourMethod {
+    match scene.neighbour_search {
+        scene::NeighbourMethod::CellIndex => NeighbourMethod::CellIndex,
+        scene::NeighbourMethod::SpatialHash => NeighbourMethod::SpatialHash,
+        scene::NeighbourMethod::UniformGrid => NeighbourMethod::UniformGrid,
+        scene::NeighbourMethod::AllPairs => NeighbourMethod::AllPairs,
+    }
+}
+
+/// The speed of sound of the scene's equation of state, m/s (`√k` for the linear one).
+pub fn speed_of_sound(scene: &Scene) -> f64 {
+    match scene.physics.equation_of_state {
+        scene::EquationOfState::Linear { stiffness } => stiffness.sqrt(),
+        scene::EquationOfState::Tait { speed_of_sound, .. } => speed_of_sound,
+    }
+}
+
+/// The scene's obstacle, loaded and checked: the grid answers distance queries (initial-state
+/// check, the distance method, surface fitting later), the mesh feeds the intersection method.
+pub struct Obstacle {
+    pub grid: DistanceGrid,
+    pub side: FluidSide,
+    pub method: CollisionMethod,
+    pub collision: scene::Collision,
+    pub grid_path: PathBuf,
+}
+
+/// Loads the model's mesh and grid (`grid_override` replaces the scene's grid path) and refuses
+/// a grid built from another mesh, or whose band is narrower than the collision distance.
+pub fn load_obstacle(
+    scene: &Scene,
+    grid_override: Option<&Path>,
+) -> Result<Option<Obstacle>, SimulationError> {
+    let (Some(model), Some(collision)) = (&scene.model, &scene.collision) else {
+        return Ok(None);
+    };
+    let mesh_path = scene.mesh_path().unwrap_or_default();
+    let grid_path = grid_override
+        .map(Path::to_path_buf)
+        .or_else(|| scene.grid_path())
+        .unwrap_or_default();
+    let up_axis = match model.up_axis {
+        scene::UpAxis::Y => UpAxis::Y,
+        scene::UpAxis::Z => UpAxis::Z,
+    };
+    let options = ObjOptions {
+        scale: model.scale,
+        up_axis,
+    };
+    let loaded = load_obj(&mesh_path, &options).map_err(SimulationError::Mesh)?;
+    let rebuild = format!(
+        "rebuild it with `preprocess {} -o {} --up-axis {} --scale {}`",
+        mesh_path.display(),
+        grid_path.display(),
+        up_axis,
+        model.scale
+    );
+    let grid = DistanceGrid::load(&grid_path).map_err(|source| SimulationError::Grid {
+        path: grid_path.clone(),
+        source,
+    })?;
+    if grid.mesh_hash() != loaded.mesh.hash() {
+        return Err(SimulationError::StaleGrid {
+            path: grid_path,
+            message: format!(
+                "it was built from another mesh than {} (scale {}, up axis {}): {rebuild}",
+                mesh_path.display(),
+                model.scale,
+                up_axis
+            ),
+        });
+    }
+    if collision.method == CollisionMethod::Distance && grid.params().band < collision.distance {
+        return Err(SimulationError::StaleGrid {
+            path: grid_path,
+            message: format!(
+                "its band {} m is narrower than collision.distance {} m: {rebuild} --band {}",
+                grid.params().band,
+                collision.distance,
+                collision.distance
+            ),
+        });
+    }
+    let side = match model.fluid_side {
+        scene::FluidSide::Outside => FluidSide::Outside,
+        scene::FluidSide::Inside => FluidSide::Inside,
+    };
+    Ok(Some(Obstacle {
+        grid,
+        side,
+        method: collision.method,
+        collision: *collision,
+        grid_path,
+    }))
+}
+
+/// The collider the scene asks for (no model: none).
+pub fn collider<'a>(
+    scene: &Scene,
+    obstacle: Option<&'a Obstacle>,
+) -> Result<Box<dyn Collider + 'a>, SimulationError> {
+    let Some(obstacle) = obstacle else {
+        return Ok(Box::new(NoCollider));
+    };
+    let collision = &obstacle.collision;
+    Ok(match obstacle.method {
+        CollisionMethod::Distance => {
+            let config = DistanceConfig {
+                collision_distance: collision.distance,
+                restitution: collision.restitution,
+                push_out_gain: collision.push_out,
+                ..DistanceConfig::for_support_radius(scene.physics.support_radius)
+            };
+            Box::new(
+                DistanceCollider::new(&obstacle.grid, obstacle.side, config)
+                    .map_err(SimulationError::Collision)?,
+            )
+        }
+        CollisionMethod::Intersection => {
+            let config = IntersectionConfig {
+                restitution: collision.restitution,
+                ..IntersectionConfig::default()
+            };
+            Box::new(
+                IntersectionCollider::new(
+                    obstacle.grid.vertices(),
+                    obstacle.grid.triangles(),
+                    obstacle.side,
+                    config,
+                )
+                .map_err(SimulationError::Collision)?,
+            )
+        }
+    })
+}
+
+/// How many of `positions` lie on the model's side of its surface (inside a building, under
+/// the ground, outside the tank). Within the grid's band the exact signed distance decides;
+/// farther away (deep inside a large building) a vertical ray does: the first face above the
+/// point is seen from behind (its outward normal points up, along the ray) exactly when the
+/// point is behind the surface. Vertical rays work for open meshes too: a city's ground has no
+/// bottom, but everything under it sees the ground from behind.
+pub fn count_inside(obstacle: &Obstacle, positions: &[Vec3]) -> Result<usize, SimulationError> {
+    let bvh = Bvh::build(obstacle.grid.vertices(), obstacle.grid.triangles())
+        .map_err(|e| SimulationError::Collision(e.into()))?;
+    let up = Vec3::z();
+    Ok(positions
+        .par_iter()
+        .filter(|p| {
+            let behind_surface = match obstacle.grid.query(p) {
+                Some(q) => q.signed_distance < 0.0,
+                None => bvh
+                    .first_hit(p, &up, 0.0, f64::INFINITY, |_| true)
+                    .is_some_and(|hit| hit.normal.z > 0.0),
+            };
+            let fluid_inside = obstacle.side == FluidSide::Inside;
+            behind_surface != fluid_inside
+        })
+        .count())
+}
