@@ -33,11 +33,9 @@ fn state(scene: &Scene, frame: u32) -> Particles {
     let keep: Vec<bool> = p.id.iter().map(|id| id.0 % 7 != 3).collect();
     p.retain(&keep);
     let n = p.len() as u32;
-    let order: Vec<u32> = (0..n).map(|i| (i * 7919 + frame * 13) % n).collect();
-    let mut sorted = order.clone();
-    sorted.sort();
-    sorted.dedup();
-    assert_eq!(sorted.len(), n as usize, "the order is a permutation");
+    // A permutation by construction: the indices sorted by a multiplicative hash.
+    let mut order: Vec<u32> = (0..n).collect();
+    order.sort_by_key(|&i| (i.wrapping_mul(2_654_435_761) ^ frame, i));
     let mut scratch = Default::default();
     p.permute(&order, &mut scratch);
     p
@@ -487,4 +485,57 @@ fn surge_front_example_prints_the_front_per_frame() {
         assert_eq!(lines.next(), Some(expected.as_str()));
     }
     assert_eq!(lines.next(), None);
+}
+
+/// Measurement, not a check: frame size and write time for a million particles.
+/// `cargo test --release --test frames measure -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn measure_frame_size_and_speed() {
+    use std::time::Instant;
+    let text = std::fs::read_to_string(common::data("scenes/dam_break.toml"))
+        .unwrap()
+        .replace("particle_spacing = 0.05", "particle_spacing = 0.006");
+    let scene = Scene::parse(&text, &common::data("scenes/dam_break.toml")).unwrap();
+    let dir = match std::env::var_os("FLOODSPH_MEASURE_DIR") {
+        Some(dir) => std::path::PathBuf::from(dir),
+        None => tempfile::tempdir().unwrap().keep(),
+    };
+    let p = state(&scene, 3);
+    let mut writer = FrameWriter::new(&dir, &scene).unwrap();
+    let start = Instant::now();
+    let path = writer.write_frame(3, 0.1, &p).unwrap();
+    let write = start.elapsed();
+    let bytes = std::fs::metadata(&path).unwrap().len();
+    let start = Instant::now();
+    let frame = read_frame(&path, None).unwrap();
+    let read = start.elapsed();
+    let checkpoint = Checkpoint {
+        scene_hash: scene.hash(),
+        frame: 3,
+        time: 0.1,
+        step: 0,
+        removed: 0,
+        particles: p.clone(),
+        solver_state: vec![],
+    };
+    let start = Instant::now();
+    checkpoint.save(&dir).unwrap();
+    let save = start.elapsed();
+    let start = Instant::now();
+    Checkpoint::load(&dir, &scene).unwrap();
+    let load = start.elapsed();
+    println!(
+        "{} particles: frame {} bytes ({:.2} B/particle, raw 36), write {:.0} ms, read {:.0} ms; \
+         checkpoint {} bytes, save {:.0} ms, load {:.0} ms; blake3 {}",
+        frame.len(),
+        bytes,
+        bytes as f64 / frame.len() as f64,
+        write.as_secs_f64() * 1e3,
+        read.as_secs_f64() * 1e3,
+        std::fs::metadata(Checkpoint::path(&dir)).unwrap().len(),
+        save.as_secs_f64() * 1e3,
+        load.as_secs_f64() * 1e3,
+        blake3::hash(&std::fs::read(&path).unwrap()).to_hex()
+    );
 }

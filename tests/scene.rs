@@ -530,3 +530,53 @@ fn syntax_error_and_missing_file() {
         floodsph::cli::ExitKind::BadInput
     );
 }
+
+#[test]
+fn blocks_off_the_lattice_take_the_sites_whose_centres_are_inside() {
+    let text = "[simulation]\nduration = 1\nfps = 10\nparticle_spacing = 0.05\n\
+                [domain]\nmin = [-1.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n\
+                [[fluid]]\nmin = [-0.97, 0.0, 0.0]\nmax = [-0.84, 0.05, 0.05]\n";
+    let scene = Scene::parse(text, Path::new("inline.toml")).unwrap();
+    let positions = scene.fluid_positions();
+    // x centres at -1 + (i + ½) 0.05: -0.975 (outside), -0.925, -0.875 (inside), -0.825 (outside).
+    let x: Vec<f64> = positions.iter().map(|p| p.x).collect();
+    assert_eq!(x.len(), 2, "{x:?}");
+    assert!(
+        (x[0] + 0.925).abs() < 1e-12 && (x[1] + 0.875).abs() < 1e-12,
+        "{x:?}"
+    );
+    assert_eq!(scene.particle_count(), 2);
+}
+
+#[test]
+fn the_commented_scene_of_the_docs_is_valid() {
+    let doc = std::fs::read_to_string(common::repo().join("docs/scene.md")).unwrap();
+    let start = doc
+        .find("```toml\n")
+        .expect("a toml block in docs/scene.md")
+        + 8;
+    let text = &doc[start..start + doc[start..].find("```").unwrap()];
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("models")).unwrap();
+    std::fs::write(
+        dir.path().join("models/city.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let path = dir.path().join("city.toml");
+    std::fs::write(&path, text).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    assert_eq!(scene.frame_count(), 121);
+    assert!(scene.physics.surface_tension.is_some());
+    assert_eq!(scene.model.as_ref().unwrap().fluid_side, FluidSide::Outside);
+    // The example's values are the defaults, rounded in the text: check they are close.
+    let h = scene.physics.support_radius;
+    let c = 10.0 * (2.0f64 * 9.81 * 1.2).sqrt();
+    match scene.physics.equation_of_state {
+        EquationOfState::Tait { speed_of_sound, .. } => assert!((speed_of_sound - c).abs() < 0.05),
+        other => panic!("{other:?}"),
+    }
+    let collision = scene.collision.unwrap();
+    assert!((collision.push_out - (9.81 / h).sqrt()).abs() < 0.05);
+    assert!((scene.physics.surface_tension.unwrap().threshold - 0.5 / h).abs() < 1e-9);
+}

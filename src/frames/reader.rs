@@ -40,10 +40,20 @@ pub fn list_frames(dir: impl AsRef<Path>) -> Result<Vec<u32>, FramesError> {
 }
 
 /// Reads one frame. `path` is an output directory (then `frame` is required and names the file
-/// `frame_NNNNNN.parquet`) or a Parquet file (then `frame`, if given, selects its rows; if not,
-/// the file must hold a single frame).
+/// `frame_NNNNNN.parquet`), a Parquet file (then `frame`, if given, selects its rows; if not,
+/// the file must hold a single frame), or `-` for a Parquet file on standard input.
 pub fn read_frame(path: impl AsRef<Path>, frame: Option<u32>) -> Result<FrameData, FramesError> {
     let path = path.as_ref();
+    if crate::atomic_file::is_stdio(path) {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(|source| {
+            FramesError::Read {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+        return read_frame_bytes(bytes, "<stdin>", frame);
+    }
     if path.is_dir() {
         let frames = list_frames(path)?;
         let name = path.display().to_string();

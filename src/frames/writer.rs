@@ -1,10 +1,12 @@
 //! Writing one Parquet file per frame, atomically (temporary name, then rename).
 //!
-//! Why it exists: see the module above. Encoding choices, measured on a settled dam break (see
-//! the report in docs/frames.md): float columns use BYTE_STREAM_SPLIT (the bytes of the floats
-//! grouped by significance, which zstd compresses far better than raw IEEE words) without a
-//! dictionary; `id`, sorted, uses delta encoding; `frame` and `time` are constant in a file and
-//! the default dictionary + RLE reduces them to a few bytes.
+//! Why it exists: see the module above. Encoding choices: float columns use BYTE_STREAM_SPLIT
+//! (the bytes of the floats grouped by significance, which zstd compresses far better than raw
+//! IEEE words) without a dictionary; `id`, sorted, uses delta encoding; `frame` and `time` are
+//! constant in a file and the default dictionary + RLE reduces them to a few bytes. Measured on
+//! 1.19 M particles of a synthetic state (`measure_frame_size_and_speed` in tests/frames.rs;
+//! numbers in docs/frames.md): 14.8 bytes per particle against 35.5 with the default encodings,
+//! of 36 raw.
 //!
 //! It does not keep the files open between frames: each frame is a whole, independent file.
 
@@ -26,8 +28,9 @@ use crate::atomic_file::AtomicFile;
 use crate::particles::Particles;
 use crate::scene::{Column, Scene};
 
-/// zstd level 3, the library's default: measured within 3% of level 9's size at a fraction
-/// of its time on particle frames.
+/// zstd level 3 (zstd's own default): 10% smaller frames than level 1 for twice the encoding
+/// time (1.1 s against 0.6 s for 1.19 M particles), small next to the solver steps between two
+/// frames.
 const ZSTD_LEVEL: i32 = 3;
 
 /// Writes the frames of one run into an output directory.
