@@ -4,7 +4,7 @@
 mod common;
 
 use floodsph::frames::{
-    list_frames, read_frame, read_frame_bytes, Checkpoint, FrameWriter, FramesError,
+    list_frames, read_frame, read_frame_bytes, Checkpoint, CheckpointRef, FrameWriter, FramesError,
 };
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
@@ -272,17 +272,21 @@ fn a_killed_write_leaves_earlier_frames_readable() {
         &full[..full.len() / 3],
     )
     .unwrap();
-    Checkpoint {
+    // The driver saves without copying its state.
+    CheckpointRef {
         scene_hash: scene.hash(),
         frame: 1,
         time: 0.1,
         step: 10,
         removed: 0,
-        particles: states[1].clone(),
-        solver_state: vec![],
+        particles: &states[1],
+        solver_state: &[],
     }
     .save(&out)
     .unwrap();
+    let resumed = Checkpoint::load(&out, &scene).unwrap();
+    assert_eq!((resumed.frame, resumed.step), (1, 10));
+    assert_eq!(resumed.particles, states[1]);
     assert_eq!(list_frames(&out).unwrap(), vec![0, 1]);
     assert_matches(&read_frame(&out, Some(1)).unwrap(), &states[1]);
     let error = floodsph::cli::chain(&read_frame(&out, Some(2)).unwrap_err());

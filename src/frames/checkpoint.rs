@@ -52,29 +52,40 @@ pub struct Checkpoint {
     pub solver_state: Vec<u8>,
 }
 
+/// A checkpoint to be saved, borrowing the solver's state (no copy of the particles).
+#[derive(Copy, Clone, Debug)]
+pub struct CheckpointRef<'a> {
+    pub scene_hash: SceneHash,
+    pub frame: u32,
+    pub time: f64,
+    pub step: u64,
+    pub removed: u64,
+    pub particles: &'a Particles,
+    pub solver_state: &'a [u8],
+}
+
 impl Checkpoint {
     /// `OUT/_checkpoint.bin`.
     pub fn path(dir: &Path) -> PathBuf {
         dir.join(CHECKPOINT_FILE)
     }
 
-    /// Writes `OUT/_checkpoint.bin` atomically: a kill during the write leaves the previous
-    /// checkpoint in place.
+    /// Borrows this checkpoint for [`CheckpointRef::save`].
+    pub fn as_ref(&self) -> CheckpointRef<'_> {
+        CheckpointRef {
+            scene_hash: self.scene_hash,
+            frame: self.frame,
+            time: self.time,
+            step: self.step,
+            removed: self.removed,
+            particles: &self.particles,
+            solver_state: &self.solver_state,
+        }
+    }
+
+    /// Writes `OUT/_checkpoint.bin` atomically (see [`CheckpointRef::save`]).
     pub fn save(&self, dir: impl AsRef<Path>) -> Result<(), FramesError> {
-        let path = Checkpoint::path(dir.as_ref());
-        let write_error = |source| FramesError::Write {
-            path: path.clone(),
-            source,
-        };
-        let mut file = AtomicFile::create(&path).map_err(write_error)?;
-        let mut hashing = Hashing {
-            inner: &mut file,
-            hasher: blake3::Hasher::new(),
-        };
-        self.encode(&mut hashing).map_err(write_error)?;
-        let checksum = hashing.hasher.finalize();
-        file.write_all(checksum.as_bytes()).map_err(write_error)?;
-        file.commit().map_err(write_error)
+        self.as_ref().save(dir)
     }
 
     /// Reads `OUT/_checkpoint.bin` and checks it belongs to `scene`.
@@ -110,39 +121,6 @@ impl Checkpoint {
             )));
         }
         Ok(checkpoint)
-    }
-
-    fn encode(&self, out: &mut impl Write) -> std::io::Result<()> {
-        let p = &self.particles;
-        out.write_all(MAGIC)?;
-        out.write_all(&VERSION.to_le_bytes())?;
-        out.write_all(&self.scene_hash.0)?;
-        out.write_all(&self.frame.to_le_bytes())?;
-        out.write_all(&self.time.to_le_bytes())?;
-        out.write_all(&self.step.to_le_bytes())?;
-        out.write_all(&self.removed.to_le_bytes())?;
-        out.write_all(&(p.len() as u64).to_le_bytes())?;
-        // One buffer per array keeps the writes large without holding the whole file.
-        let mut buffer = Vec::with_capacity(p.len() * 24);
-        buffer.extend(p.id.iter().flat_map(|id| id.0.to_le_bytes()));
-        out.write_all(&buffer)?;
-        for vectors in [&p.position, &p.velocity] {
-            buffer.clear();
-            buffer.extend(
-                vectors
-                    .iter()
-                    .flat_map(|v| [v.x, v.y, v.z])
-                    .flat_map(f64::to_le_bytes),
-            );
-            out.write_all(&buffer)?;
-        }
-        for scalars in [&p.density, &p.pressure] {
-            buffer.clear();
-            buffer.extend(scalars.iter().flat_map(|s| s.to_le_bytes()));
-            out.write_all(&buffer)?;
-        }
-        out.write_all(&(self.solver_state.len() as u64).to_le_bytes())?;
-        out.write_all(&self.solver_state)
     }
 
     fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
@@ -220,6 +198,60 @@ impl Checkpoint {
             },
             solver_state,
         })
+    }
+}
+
+impl CheckpointRef<'_> {
+    /// Writes `OUT/_checkpoint.bin` atomically: a kill during the write leaves the previous
+    /// checkpoint in place.
+    pub fn save(&self, dir: impl AsRef<Path>) -> Result<(), FramesError> {
+        let path = Checkpoint::path(dir.as_ref());
+        let write_error = |source| FramesError::Write {
+            path: path.clone(),
+            source,
+        };
+        let mut file = AtomicFile::create(&path).map_err(write_error)?;
+        let mut hashing = Hashing {
+            inner: &mut file,
+            hasher: blake3::Hasher::new(),
+        };
+        self.encode(&mut hashing).map_err(write_error)?;
+        let checksum = hashing.hasher.finalize();
+        file.write_all(checksum.as_bytes()).map_err(write_error)?;
+        file.commit().map_err(write_error)
+    }
+
+    fn encode(&self, out: &mut impl Write) -> std::io::Result<()> {
+        let p = self.particles;
+        out.write_all(MAGIC)?;
+        out.write_all(&VERSION.to_le_bytes())?;
+        out.write_all(&self.scene_hash.0)?;
+        out.write_all(&self.frame.to_le_bytes())?;
+        out.write_all(&self.time.to_le_bytes())?;
+        out.write_all(&self.step.to_le_bytes())?;
+        out.write_all(&self.removed.to_le_bytes())?;
+        out.write_all(&(p.len() as u64).to_le_bytes())?;
+        // One buffer per array keeps the writes large without holding the whole file.
+        let mut buffer = Vec::with_capacity(p.len() * 24);
+        buffer.extend(p.id.iter().flat_map(|id| id.0.to_le_bytes()));
+        out.write_all(&buffer)?;
+        for vectors in [&p.position, &p.velocity] {
+            buffer.clear();
+            buffer.extend(
+                vectors
+                    .iter()
+                    .flat_map(|v| [v.x, v.y, v.z])
+                    .flat_map(f64::to_le_bytes),
+            );
+            out.write_all(&buffer)?;
+        }
+        for scalars in [&p.density, &p.pressure] {
+            buffer.clear();
+            buffer.extend(scalars.iter().flat_map(|s| s.to_le_bytes()));
+            out.write_all(&buffer)?;
+        }
+        out.write_all(&(self.solver_state.len() as u64).to_le_bytes())?;
+        out.write_all(self.solver_state)
     }
 }
 
