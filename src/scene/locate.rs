@@ -102,3 +102,47 @@ pub(crate) fn line_of_key(text: &str, key: &str) -> Option<usize> {
     }
     best.map(|offset| line_of_offset(text, offset))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key_of(text: &str, needle: &str) -> Option<String> {
+        let at = text.find(needle).unwrap();
+        key_at(text, &(at..at + needle.len()))
+    }
+
+    #[test]
+    fn spans_map_to_dotted_keys() {
+        let text = "[simulation]\nfps = 30\n\n[physics]\nviscosity = 1\n\
+                    equation_of_state.kind = \"tait\"\n\n[[fluid]]\nmin = [0, 0, 0]\n\
+                    [[fluid]]\nmin = [1, 2, 3]\nmax = [4, 5, 6]\n\
+                    [model]\ngrid = { path = \"a\" }\n";
+        assert_eq!(key_of(text, "30").as_deref(), Some("simulation.fps"));
+        assert_eq!(
+            key_of(text, "viscosity").as_deref(),
+            Some("physics.viscosity")
+        );
+        assert_eq!(
+            key_of(text, "\"tait\"").as_deref(),
+            Some("physics.equation_of_state.kind")
+        );
+        assert_eq!(key_of(text, "[1, 2, 3]").as_deref(), Some("fluid[1].min"));
+        assert_eq!(key_of(text, "5").as_deref(), Some("fluid[1].max[1]"));
+        assert_eq!(key_of(text, "\"a\"").as_deref(), Some("model.grid.path"));
+        assert_eq!(key_of(text, "[physics]").as_deref(), Some("physics"));
+    }
+
+    #[test]
+    fn keys_map_to_lines() {
+        let text = "[simulation]\nfps = 30\n\n[physics]\nviscosity = 1\n\n[[fluid]]\n\
+                    min = [0, 0, 0]\n[[fluid]]\nmax = [4, 5, 6]\n";
+        assert_eq!(line_of_key(text, "simulation.fps"), Some(2));
+        assert_eq!(line_of_key(text, "physics.viscosity"), Some(5));
+        // A derived default's key is not in the file: its table's line.
+        assert_eq!(line_of_key(text, "physics.support_radius"), Some(4));
+        assert_eq!(line_of_key(text, "fluid[1]"), Some(9));
+        assert_eq!(line_of_key(text, "fluid[1].max"), Some(10));
+        assert_eq!(line_of_key(text, "collision.distance"), None);
+    }
+}
