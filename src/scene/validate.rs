@@ -323,7 +323,7 @@ fn resolve_physics(
         }
         None => [0.0, 0.0, -STANDARD_GRAVITY],
     };
-    let g = (gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2]).sqrt();
+    let g = magnitude(gravity);
     let equation_of_state = resolve_equation_of_state(&raw.equation_of_state, check, g, fluid)?;
     let surface_tension = match &raw.surface_tension {
         None => None,
@@ -477,7 +477,7 @@ fn resolve_collision(
         Some(value) => check.positive("collision.distance", value, "m")?,
         None => physics.support_radius,
     };
-    let g = Physics::gravity_magnitude(physics);
+    let g = magnitude(physics.gravity);
     Ok(Collision {
         method: c.method.unwrap_or(CollisionMethod::Distance),
         restitution: match c.restitution {
@@ -492,10 +492,8 @@ fn resolve_collision(
     })
 }
 
-impl Physics {
-    fn gravity_magnitude(&self) -> f64 {
-        self.gravity.iter().map(|g| g * g).sum::<f64>().sqrt()
-    }
+fn magnitude(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
 fn resolve_model(
