@@ -287,6 +287,16 @@ fn a_killed_write_leaves_earlier_frames_readable() {
     let resumed = Checkpoint::load(&out, &scene).unwrap();
     assert_eq!((resumed.frame, resumed.step), (1, 10));
     assert_eq!(resumed.particles, states[1]);
+    // The state from the checkpoint writes the same frame, byte for byte.
+    let again = dir.path().join("again");
+    FrameWriter::new(&again, &scene)
+        .unwrap()
+        .write_frame(1, scene.frame_time(1), &resumed.particles)
+        .unwrap();
+    assert!(common::same_bytes(
+        &again.join("frame_000001.parquet"),
+        &out.join("frame_000001.parquet")
+    ));
     assert_eq!(list_frames(&out).unwrap(), vec![0, 1]);
     assert_matches(&read_frame(&out, Some(1)).unwrap(), &states[1]);
     let error = floodsph::cli::chain(&read_frame(&out, Some(2)).unwrap_err());
