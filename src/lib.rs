@@ -11,6 +11,7 @@
 
 pub mod atomic_file;
 pub mod cli;
+pub mod collada;
 pub mod collision;
 pub mod geometry;
 pub mod particles;
