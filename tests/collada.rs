@@ -1,0 +1,527 @@
+//! COLLADA export judged by real tools: the official 1.4.1 schema (xmllint), OpenCOLLADA's
+//! DAEValidator, assimp and pycollada (tests/collada/validators.rs says what each checks).
+//! Hand-broken files in tests/data/collada/ prove the checks can fail.
+//!
+//! Needs the Debian packages libxml2-utils, opencollada-tools, assimp-utils and the test venv
+//! with pycollada==0.8: `make test` installs them; a missing one fails loudly.
+
+mod common;
+#[path = "collada/validators.rs"]
+mod validators;
+
+use floodsph::collada::{surface_from_model, write_collada, ColladaOptions, Look, UpAxis};
+use floodsph::geometry::Vec3;
+use floodsph::surface_mesh::SurfaceMesh;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use validators::{assimp_info, dae_validator, empty_libraries, pycollada, xmllint_schema, Verdict};
+
+const PINNED: &str = "2026-01-31T12:00:00Z";
+
+/// A wavy water sheet over [0, 10] × [0, 8], `cells` × `cells` quads, counter-clockwise from
+/// above, with the analytic unit normals of z = 0.5 + 0.1 sin(x) cos(y).
+fn water_sheet(cells: u32) -> SurfaceMesh {
+    let mut mesh = SurfaceMesh::default();
+    for j in 0..=cells {
+        for i in 0..=cells {
+            let x = 10.0 * i as f64 / cells as f64;
+            let y = 8.0 * j as f64 / cells as f64;
+            let z = 0.5 + 0.1 * x.sin() * y.cos();
+            let normal =
+                Vec3::new(-0.1 * x.cos() * y.cos(), 0.1 * x.sin() * y.sin(), 1.0).normalize();
+            mesh.positions.push([x as f32, y as f32, z as f32]);
+            mesh.normals
+                .push([normal.x as f32, normal.y as f32, normal.z as f32]);
+        }
+    }
+    let row = cells + 1;
+    for j in 0..cells {
+        for i in 0..cells {
+            let a = j * row + i;
+            mesh.triangles.push([a, a + 1, a + row + 1]);
+            mesh.triangles.push([a, a + row + 1, a + row]);
+        }
+    }
+    mesh
+}
+
+/// A box-shaped building, [2, 4] × [3, 5] × [0, 3], as the model's OBJ loader gives it (f64
+/// vertices, outward counter-clockwise triangles), converted with area-weighted normals.
+fn building() -> SurfaceMesh {
+    let vertices: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { 2.0 } else { 4.0 },
+                if i & 2 == 0 { 3.0 } else { 5.0 },
+                if i & 4 == 0 { 0.0 } else { 3.0 },
+            )
+        })
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let triangles: Vec<[u32; 3]> = quads
+        .iter()
+        .flat_map(|[a, b, c, d]| [[*a, *b, *c], [*a, *c, *d]])
+        .collect();
+    surface_from_model(&vertices, &triangles).expect("a valid box")
+}
+
+fn options(up_axis: UpAxis) -> ColladaOptions {
+    let mut options = ColladaOptions::with_timestamp(PINNED);
+    options.up_axis = up_axis;
+    options
+}
+
+fn write(
+    path: &Path,
+    water: Option<&SurfaceMesh>,
+    model: Option<&SurfaceMesh>,
+    options: &ColladaOptions,
+) {
+    let file = std::fs::File::create(path).expect("creating the test file");
+    write_collada(file, water, model, options).expect("writing COLLADA");
+}
+
+/// One geometry the file should hold: its id and the mesh as given to the writer.
+struct Expected<'a> {
+    id: &'static str,
+    mesh: &'a SurfaceMesh,
+}
+
+fn f32_bits(mesh_values: &[[f32; 3]], up_axis: UpAxis) -> Vec<u64> {
+    mesh_values
+        .iter()
+        .flat_map(|v| up_axis.from_world(*v))
+        .map(|c| u64::from(c.to_bits()))
+        .collect()
+}
+
+fn u64s(value: &Value) -> Vec<u64> {
+    value
+        .as_array()
+        .expect("an array")
+        .iter()
+        .map(|v| v.as_u64().expect("an integer"))
+        .collect()
+}
+
+/// Runs every tool on `path` and judges it against what was written. assimp and pycollada
+/// fail their verdict when they load fine but find other meshes or counts than written.
+fn judge(path: &Path, expected: &[Expected<'_>], up_axis: UpAxis) -> Vec<Verdict> {
+    let mut verdicts = vec![xmllint_schema(path), dae_validator(path)];
+
+    let (mut assimp, info) = assimp_info(path);
+    let wanted: Vec<validators::AssimpMesh> = expected
+        .iter()
+        .map(|e| validators::AssimpMesh {
+            name: e.id.to_string(),
+            vertices: e.mesh.positions.len(),
+            faces: e.mesh.triangles.len(),
+        })
+        .collect();
+    if assimp.ok && info.meshes != wanted {
+        assimp.ok = false;
+        assimp.output = format!(
+            "assimp found meshes {:?}, expected {wanted:?}\n{}",
+            info.meshes, assimp.output
+        );
+    }
+    verdicts.push(assimp);
+
+    let (mut python, report) = pycollada(path);
+    if let Some(report) = report {
+        if let Err(problem) = compare_report(&report, expected, up_axis) {
+            python.ok = false;
+            python.output = format!("{problem}\n{}", python.output);
+        }
+    }
+    verdicts.push(python);
+    verdicts
+}
+
+/// pycollada's view of the file against the written meshes: same geometries, triangles,
+/// indices, and bit-identical positions and normals (in the file's frame).
+fn compare_report(
+    report: &Value,
+    expected: &[Expected<'_>],
+    up_axis: UpAxis,
+) -> Result<(), String> {
+    let problems = report["count_problems"].as_array().unwrap();
+    if !problems.is_empty() {
+        return Err(format!(
+            "count attributes disagree with the data: {problems:?}"
+        ));
+    }
+    if report["up_axis"] != up_axis.as_collada() {
+        return Err(format!("up axis {}", report["up_axis"]));
+    }
+    let geometries = report["geometries"].as_array().unwrap();
+    let ids: Vec<&str> = geometries
+        .iter()
+        .map(|g| g["id"].as_str().unwrap())
+        .collect();
+    let wanted: Vec<&str> = expected.iter().map(|e| e.id).collect();
+    if ids != wanted {
+        return Err(format!("geometries {ids:?}, expected {wanted:?}"));
+    }
+    for (geometry, want) in geometries.iter().zip(expected) {
+        let primitives = geometry["primitives"].as_array().unwrap();
+        if primitives.len() != 1 {
+            return Err(format!("{}: {} primitives", want.id, primitives.len()));
+        }
+        let p = &primitives[0];
+        let triangles = p["triangles"].as_u64().unwrap() as usize;
+        if p["kind"] != "TriangleSet" || triangles != want.mesh.triangles.len() {
+            return Err(format!("{}: {} {triangles} triangles", want.id, p["kind"]));
+        }
+        let indices: Vec<u64> = want
+            .mesh
+            .triangles
+            .iter()
+            .flatten()
+            .map(|&i| i as u64)
+            .collect();
+        if u64s(&p["vertex_index"]) != indices {
+            return Err(format!("{}: triangle indices differ", want.id));
+        }
+        if p["normal_index_is_vertex_index"] != true {
+            return Err(format!("{}: normals not indexed like positions", want.id));
+        }
+        if u64s(&p["positions_bits"]) != f32_bits(&want.mesh.positions, up_axis) {
+            return Err(format!("{}: positions differ", want.id));
+        }
+        if u64s(&p["normals_bits"]) != f32_bits(&want.mesh.normals, up_axis) {
+            return Err(format!("{}: normals differ", want.id));
+        }
+    }
+    let nodes = report["scene_nodes"].as_array().unwrap();
+    if nodes.len() != expected.len() {
+        return Err(format!("{} scene nodes", nodes.len()));
+    }
+    for (node, want) in nodes.iter().zip(expected) {
+        let material = want.id.replace("-mesh", "-material");
+        if node["geometry"] != want.id || node["material"] != material.as_str() {
+            return Err(format!(
+                "scene node {node} does not bind {} to {material}",
+                want.id
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn assert_all_pass(verdicts: &[Verdict], path: &Path) {
+    for verdict in verdicts {
+        assert!(
+            verdict.ok,
+            "{} rejected {}:\n{}",
+            verdict.tool,
+            path.display(),
+            verdict.output
+        );
+    }
+}
+
+fn pycollada_report(path: &Path) -> Value {
+    let (verdict, report) = pycollada(path);
+    report.unwrap_or_else(|| panic!("pycollada failed:\n{}", verdict.output))
+}
+
+#[test]
+fn water_and_model_pass_every_validator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (water, model) = (water_sheet(20), building());
+    for up_axis in [UpAxis::ZUp, UpAxis::YUp] {
+        let path = dir.path().join(format!("flood-{up_axis}.dae"));
+        write(&path, Some(&water), Some(&model), &options(up_axis));
+        let expected = [
+            Expected {
+                id: "water-mesh",
+                mesh: &water,
+            },
+            Expected {
+                id: "model-mesh",
+                mesh: &model,
+            },
+        ];
+        assert_all_pass(&judge(&path, &expected, up_axis), &path);
+        assert_eq!(empty_libraries(&path), 0);
+    }
+}
+
+#[test]
+fn materials_and_asset_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flood.dae");
+    let mut options = options(UpAxis::ZUp);
+    options.modified = "2026-02-01T08:30:00Z".into();
+    options.water_name = "water_0042".into();
+    write(&path, Some(&water_sheet(4)), Some(&building()), &options);
+    let report = pycollada_report(&path);
+    assert_eq!(report["unit_name"], "meter");
+    assert_eq!(report["unit_meter"], 1.0);
+    assert_eq!(report["created"], "2026-01-31T12:00:00+00:00");
+    assert_eq!(report["modified"], "2026-02-01T08:30:00+00:00");
+    let tool = format!("floodsph {}", env!("CARGO_PKG_VERSION"));
+    assert_eq!(report["authoring_tools"], serde_json::json!([tool]));
+    assert_eq!(report["geometries"][0]["name"], "water_0042");
+    let materials = report["materials"].as_array().unwrap();
+    let water = &materials[0];
+    assert_eq!(water["id"], "water-material");
+    assert_eq!(water["shading"], "blinn");
+    assert_eq!(water["opaque_mode"], "A_ONE");
+    // Opacity under A_ONE is alpha(transparent) × transparency: 1 × 0.6 (the f32 0.6 written
+    // shortest as "0.6", read back as the double 0.6).
+    assert_eq!(water["transparent"][3], 1.0);
+    assert_eq!(
+        water["transparency"].as_f64().unwrap() as f32,
+        Look::WATER.opacity
+    );
+    let diffuse: Vec<f32> = water["diffuse"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(diffuse, [0.1, 0.35, 0.75, 1.0]);
+    let model = &materials[1];
+    assert_eq!(model["id"], "model-material");
+    assert_eq!(model["shading"], "lambert");
+    assert_eq!(model["diffuse"], serde_json::json!([0.6, 0.6, 0.6, 1.0]));
+    assert_eq!(model["transparent"], Value::Null);
+}
+
+#[test]
+fn y_up_and_z_up_files_hold_the_same_geometry() {
+    let dir = tempfile::tempdir().unwrap();
+    let (water, model) = (water_sheet(6), building());
+    let z_path = dir.path().join("z.dae");
+    let y_path = dir.path().join("y.dae");
+    write(&z_path, Some(&water), Some(&model), &options(UpAxis::ZUp));
+    write(&y_path, Some(&water), Some(&model), &options(UpAxis::YUp));
+    let (z, y) = (pycollada_report(&z_path), pycollada_report(&y_path));
+    assert_eq!(z["up_axis"], "Z_UP");
+    assert_eq!(y["up_axis"], "Y_UP");
+    // Undo Y_UP's rotation, (x, y, z) -> (x, z, -y), on what pycollada read: a Y-up (x', y',
+    // z') is the world's (x', -z', y'). Negation and swaps are exact in f32, so the values must
+    // match bit for bit (including 0.0 vs -0.0: -(-0.0) is 0.0).
+    let to_world = |bits: Vec<u64>| -> Vec<u32> {
+        bits.chunks(3)
+            .flat_map(|c| {
+                let [x, y, z] = [c[0], c[1], c[2]].map(|b| f32::from_bits(b as u32));
+                [x, -z, y].map(f32::to_bits)
+            })
+            .collect()
+    };
+    let raw = |bits: Vec<u64>| -> Vec<u32> { bits.into_iter().map(|b| b as u32).collect() };
+    for g in 0..2 {
+        for field in ["positions_bits", "normals_bits"] {
+            let z_values = raw(u64s(&z["geometries"][g]["primitives"][0][field]));
+            let y_values = to_world(u64s(&y["geometries"][g]["primitives"][0][field]));
+            assert_eq!(z_values, y_values, "geometry {g} {field}");
+        }
+    }
+    // assimp applies <up_axis> itself (it converts to Y up): both files give the same box.
+    let (z_verdict, z_info) = assimp_info(&z_path);
+    let (y_verdict, y_info) = assimp_info(&y_path);
+    assert!(
+        z_verdict.ok && y_verdict.ok,
+        "{}\n{}",
+        z_verdict.output,
+        y_verdict.output
+    );
+    assert_eq!(z_info.minimum, y_info.minimum);
+    assert_eq!(z_info.maximum, y_info.maximum);
+    // In Y up the world's height (model top, z = 3) is assimp's +y; world y in [0, 8] is -z.
+    assert_eq!(z_info.maximum[1], 3.0);
+    assert_eq!(z_info.minimum[2], -8.0);
+}
+
+#[test]
+fn pinned_dates_give_identical_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (water, model) = (water_sheet(10), building());
+    let first = dir.path().join("first.dae");
+    let second = dir.path().join("second.dae");
+    write(&first, Some(&water), Some(&model), &options(UpAxis::YUp));
+    std::thread::sleep(std::time::Duration::from_millis(1100));
+    write(&second, Some(&water), Some(&model), &options(UpAxis::YUp));
+    assert!(common::same_bytes(&first, &second));
+    // And the dates are really in the file: another pin gives other bytes.
+    let mut later = options(UpAxis::YUp);
+    later.modified = "2026-02-01T00:00:00Z".into();
+    write(&second, Some(&water), Some(&model), &later);
+    assert!(!common::same_bytes(&first, &second));
+}
+
+#[test]
+fn empty_water_gives_a_valid_model_only_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = building();
+    let empty = SurfaceMesh::default();
+    let path = dir.path().join("model-only.dae");
+    write(&path, Some(&empty), Some(&model), &options(UpAxis::ZUp));
+    let expected = [Expected {
+        id: "model-mesh",
+        mesh: &model,
+    }];
+    assert_all_pass(&judge(&path, &expected, UpAxis::ZUp), &path);
+    assert_eq!(empty_libraries(&path), 0);
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        !text.contains("water"),
+        "no trace of the water in a model-only file"
+    );
+
+    // No water at all is the same file.
+    let none = dir.path().join("model-only-none.dae");
+    write(&none, None, Some(&model), &options(UpAxis::ZUp));
+    assert!(common::same_bytes(&path, &none));
+}
+
+#[test]
+fn water_only_file_is_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let water = water_sheet(8);
+    let path = dir.path().join("water-only.dae");
+    write(
+        &path,
+        Some(&water),
+        Some(&SurfaceMesh::default()),
+        &options(UpAxis::YUp),
+    );
+    let expected = [Expected {
+        id: "water-mesh",
+        mesh: &water,
+    }];
+    assert_all_pass(&judge(&path, &expected, UpAxis::YUp), &path);
+    assert_eq!(empty_libraries(&path), 0);
+}
+
+/// The meshes the hand-broken fixtures were made from (see tests/data/collada/README.md).
+fn fixture_meshes() -> (SurfaceMesh, SurfaceMesh) {
+    (water_sheet(2), building())
+}
+
+/// Prints the file the fixtures were edited from:
+/// `cargo test --release --test collada -- --ignored print_fixture_base --nocapture`.
+#[test]
+#[ignore = "regenerates the base of the hand-broken fixtures"]
+fn print_fixture_base() {
+    let (water, model) = fixture_meshes();
+    let mut bytes = Vec::new();
+    write_collada(
+        &mut bytes,
+        Some(&water),
+        Some(&model),
+        &options(UpAxis::ZUp),
+    )
+    .unwrap();
+    print!("{}", String::from_utf8(bytes).unwrap());
+}
+
+fn fixture(name: &str) -> PathBuf {
+    common::data(&format!("collada/{name}"))
+}
+
+#[test]
+fn hand_broken_files_are_caught() {
+    let (water, model) = fixture_meshes();
+    let expected = [
+        Expected {
+            id: "water-mesh",
+            mesh: &water,
+        },
+        Expected {
+            id: "model-mesh",
+            mesh: &model,
+        },
+    ];
+    // Which tool flags which fault (true = passes). Each file fails at least one tool, and the
+    // table records every tool's blind spots, so a change in a tool shows up here.
+    let table: [(&str, [bool; 4]); 7] = [
+        //                                      xmllint DAEValid. assimp pycollada
+        // xmllint sees only a well-typed anyURI; assimp loads it, silently dropping the mesh.
+        ("broken-dangling-geometry.dae", [true, false, false, false]),
+        ("broken-dangling-source.dae", [true, false, false, false]),
+        // The schema cannot relate a count to the data; assimp checks <p> and array lengths.
+        ("broken-triangle-count.dae", [true, true, false, false]),
+        ("broken-array-count.dae", [true, true, false, false]),
+        // Only the harness's own count pass over pycollada's parse catches this one.
+        ("broken-accessor-count.dae", [true, true, true, false]),
+        // assimp and pycollada resolve ids first-come and load the duplicate unharmed.
+        ("broken-duplicate-id.dae", [false, false, true, true]),
+        // pycollada reads an unknown up axis as Y_UP; the harness flags the axis it expected.
+        ("broken-up-axis.dae", [false, false, true, false]),
+    ];
+    let mut report = String::new();
+    let mut wrong = false;
+    for (name, wanted) in table {
+        let path = fixture(name);
+        assert!(path.exists(), "missing fixture {}", path.display());
+        assert!(
+            wanted.contains(&false),
+            "{name}: a fixture must fail some tool"
+        );
+        let verdicts = judge(&path, &expected, UpAxis::ZUp);
+        let got: Vec<bool> = verdicts.iter().map(|v| v.ok).collect();
+        report.push_str(&format!("{name}: {got:?} (expected {wanted:?})\n"));
+        if got != wanted {
+            wrong = true;
+            for v in &verdicts {
+                report.push_str(&format!(
+                    "  {} ok={}: {}\n",
+                    v.tool,
+                    v.ok,
+                    v.output.lines().take(6).collect::<Vec<_>>().join(" | ")
+                ));
+            }
+        }
+    }
+    assert!(
+        !wrong,
+        "validators judged the broken fixtures otherwise:\n{report}"
+    );
+    // The same harness passes the unbroken original of the fixtures.
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.dae");
+    write(&good, Some(&water), Some(&model), &options(UpAxis::ZUp));
+    assert_all_pass(&judge(&good, &expected, UpAxis::ZUp), &good);
+}
+
+#[test]
+fn large_mesh_passes_the_schema_and_assimp() {
+    // 650 × 650 cells: 423 801 vertices, 845 000 triangles, a 44 MB file whose text nodes pass
+    // libxml2's 10 MB default limit: without --huge xmllint stops half-way ("Extra content at
+    // the end of the document"), which is why every xmllint call here and in docs/collada.md
+    // passes --huge. DAEValidator lifts the limit itself.
+    let dir = tempfile::tempdir().unwrap();
+    let water = water_sheet(650);
+    let path = dir.path().join("large.dae");
+    write(
+        &path,
+        Some(&water),
+        Some(&building()),
+        &options(UpAxis::ZUp),
+    );
+    let xmllint = xmllint_schema(&path);
+    assert!(xmllint.ok, "{}", xmllint.output);
+    let limited = validators::xmllint_schema_with(&path, false);
+    assert!(
+        !limited.ok,
+        "xmllint without --huge accepted a 44 MB file: {}",
+        limited.output
+    );
+    let dae = dae_validator(&path);
+    assert!(dae.ok, "{}", dae.output);
+    let (verdict, info) = assimp_info(&path);
+    assert!(verdict.ok, "{}", verdict.output);
+    assert_eq!(info.meshes[0].vertices, water.positions.len());
+    assert_eq!(info.meshes[0].faces, water.triangles.len());
+}
