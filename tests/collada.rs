@@ -525,3 +525,68 @@ fn large_mesh_passes_the_schema_and_assimp() {
     assert_eq!(info.meshes[0].vertices, water.positions.len());
     assert_eq!(info.meshes[0].faces, water.triangles.len());
 }
+
+/// Blender's own COLLADA importer (what artists use). Ignored by default: it needs Debian's
+/// `blender` package (3.4, ~200 packages), which `make test` does not install. Run it with
+/// `apt-get install blender` and
+/// `cargo test --release --test collada -- --ignored blender_imports_both_up_axes`.
+#[test]
+#[ignore = "needs Debian's blender package; see the doc comment"]
+fn blender_imports_both_up_axes() {
+    let blender = PathBuf::from("/usr/bin/blender");
+    assert!(
+        blender.exists(),
+        "/usr/bin/blender is missing: `apt-get install blender` (Debian bookworm: 3.4.1)"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (water, model) = (water_sheet(20), building());
+    for up_axis in [UpAxis::ZUp, UpAxis::YUp] {
+        let path = dir.path().join(format!("blender-{up_axis}.dae"));
+        write(&path, Some(&water), Some(&model), &options(up_axis));
+        let output = std::process::Command::new(&blender)
+            .args(["-b", "--factory-startup", "--python"])
+            .arg(common::repo().join("tests/collada/blender_import.py"))
+            .arg("--")
+            .arg(&path)
+            .output()
+            .expect("running blender");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let line = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("FLOODSPH-REPORT "))
+            .unwrap_or_else(|| panic!("no report from blender:\n{stdout}"));
+        let report: Value = serde_json::from_str(line).unwrap();
+        assert_eq!(
+            report["result"],
+            serde_json::json!(["FINISHED"]),
+            "{up_axis}"
+        );
+        let objects = report["objects"].as_array().unwrap();
+        let names: Vec<&str> = objects
+            .iter()
+            .map(|o| o["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["model", "water"], "{up_axis}");
+        for (object, mesh, alpha) in [(&objects[0], &model, 1.0f32), (&objects[1], &water, 0.6)] {
+            assert_eq!(object["vertices"], mesh.positions.len(), "{up_axis}");
+            assert_eq!(object["faces"], mesh.triangles.len(), "{up_axis}");
+            assert_eq!(object["material"], object["name"], "{up_axis}");
+            assert_eq!(object["alpha"].as_f64().unwrap() as f32, alpha, "{up_axis}");
+            assert_eq!(object["custom_normals"], true, "{up_axis}");
+            // Blender applies <up_axis> with an f32 rotation matrix: a Y-up file lands back in
+            // Z up with errors of cos(90°) in f32 (~4e-8) times coordinates up to 10 m, so
+            // 1e-5 m is ample and still far below any visible offset.
+            let world = object["world"].as_array().unwrap();
+            assert_eq!(world.len(), mesh.positions.len());
+            for (seen, written) in world.iter().zip(&mesh.positions) {
+                for axis in 0..3 {
+                    let component = seen[axis].as_f64().unwrap();
+                    assert!(
+                        (component - written[axis] as f64).abs() < 1e-5,
+                        "{up_axis}: blender put {written:?} at {seen}"
+                    );
+                }
+            }
+        }
+    }
+}
