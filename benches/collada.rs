@@ -97,13 +97,23 @@ fn peak_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-/// CPU time this thread has run, s (Linux `/proc/thread-self/schedstat`, nanoseconds): on a
-/// machine shared with other jobs, wall time counts their share too, CPU time does not.
+/// CPU time all threads of this process have run, s (Linux `/proc/self/task/*/schedstat`,
+/// nanoseconds; rayon's threads live on between runs). On a machine shared with other jobs,
+/// wall time counts their share too; CPU time does not.
 fn cpu_seconds() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map_or(f64::NAN, |ns| ns as f64 * 1e-9)
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return f64::NAN;
+    };
+    let mut nanoseconds = 0u64;
+    for task in tasks.flatten() {
+        let stat = std::fs::read_to_string(task.path().join("schedstat")).unwrap_or_default();
+        nanoseconds += stat
+            .split_whitespace()
+            .next()
+            .and_then(|n| n.parse::<u64>().ok())
+            .unwrap_or(0);
+    }
+    nanoseconds as f64 * 1e-9
 }
 
 /// Wall and CPU seconds of one run.

@@ -223,3 +223,52 @@ fn write_failures_are_runtime_errors() {
         "writing the COLLADA document: disk full"
     );
 }
+
+/// A sheet of `cells` × `cells` quads with irregular coordinates (every float a different
+/// length of text), big enough for several pieces and batches of the parallel formatter.
+fn big_sheet(cells: u32) -> SurfaceMesh {
+    let mut mesh = SurfaceMesh::default();
+    let row = cells + 1;
+    for j in 0..row {
+        for i in 0..row {
+            let (x, y) = (i as f32 * 0.37, j as f32 * 0.41);
+            mesh.positions
+                .push([x, y, (x * 1.3).sin() * (y * 0.7).cos()]);
+            mesh.normals.push([0.0, (x * 0.1).sin() * 0.01, 1.0]);
+        }
+    }
+    for j in 0..cells {
+        for i in 0..cells {
+            let a = j * row + i;
+            mesh.triangles.push([a, a + 1, a + row + 1]);
+            mesh.triangles.push([a, a + row + 1, a + row]);
+        }
+    }
+    mesh
+}
+
+#[test]
+fn bytes_do_not_depend_on_the_thread_count() {
+    // 200 × 200 cells: 40 401 vertices and 80 000 triangles, i.e. 10 and 20 pieces of 4096
+    // rows, over two batches of 16 pieces for the triangles.
+    let mesh = big_sheet(200);
+    let in_pool = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| document(Some(&mesh), Some(&triangle()), &options()))
+    };
+    let one = in_pool(1);
+    assert_eq!(one, in_pool(2));
+    assert_eq!(one, in_pool(3));
+    // And the pieces join into whole, ordered rows: the last vertex and triangle are where
+    // they belong, right before the closing tags.
+    let [x, y, z] =
+        mesh.positions[mesh.positions.len() - 1].map(|v| zmij::Buffer::new().format(v).to_string());
+    let last_vertex = format!("\n{x} {y} {z}\n</float_array>");
+    assert!(one.contains(&last_vertex), "{last_vertex}");
+    let [a, b, c] = mesh.triangles[mesh.triangles.len() - 1];
+    assert!(one.contains(&format!("\n{a} {b} {c}\n</p>")));
+    assert_eq!(one.matches('\n').count(), one.lines().count());
+}

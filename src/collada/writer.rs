@@ -1,4 +1,5 @@
-//! The streaming COLLADA emitter: validated meshes in, document bytes out, in 64 KiB chunks.
+//! The streaming COLLADA emitter: validated meshes in, document bytes out, written as they are
+//! formatted (markup in 64 KiB chunks, number arrays in pieces formatted in parallel).
 //!
 //! Element order follows the 1.4.1 schema (`asset`, libraries, `scene`; inside `<asset>`:
 //! contributor, created, modified, unit, up_axis; inside `<blinn>`/`<lambert>`: diffuse,
@@ -7,6 +8,7 @@
 
 use super::{ColladaOptions, Look, MeshRole};
 use crate::surface_mesh::SurfaceMesh;
+use rayon::prelude::*;
 use std::io::{self, Write};
 
 /// One mesh to write and how to call and shade it.
@@ -20,65 +22,128 @@ pub(super) struct Object<'a> {
 /// Flush threshold: large enough that `write` calls are rare, small enough to stay in cache.
 const CHUNK: usize = 1 << 16;
 
-/// A byte buffer with fast number formatting, handed to `out` whenever it passes [`CHUNK`].
-struct Sink<W: Write> {
-    out: W,
-    buffer: Vec<u8>,
+/// Rows (vertices or triangles) per piece formatted by one rayon task: ~120 KB of text.
+const PIECE_ROWS: usize = 4096;
+
+/// Pieces formatted in parallel before they are written, in order: bounds the scratch memory
+/// to about 16 × 120 KB whatever the mesh size.
+const PIECES_PER_BATCH: usize = 16;
+
+/// Bytes being formatted, with fast number formatting.
+#[derive(Default)]
+struct Text {
+    bytes: Vec<u8>,
     floats: zmij::Buffer,
     integers: itoa::Buffer,
 }
 
-impl<W: Write> Sink<W> {
-    fn new(out: W) -> Self {
-        Sink {
-            out,
-            buffer: Vec::with_capacity(CHUNK + 4096),
-            floats: zmij::Buffer::new(),
-            integers: itoa::Buffer::new(),
-        }
-    }
-
+impl Text {
     #[inline]
     fn text(&mut self, text: &str) {
-        self.buffer.extend_from_slice(text.as_bytes());
+        self.bytes.extend_from_slice(text.as_bytes());
     }
 
     /// Shortest text that reads back as exactly `value` (finite: checked by the caller).
     #[inline]
     fn float(&mut self, value: f32) {
         let text = self.floats.format_finite(value);
-        self.buffer.extend_from_slice(text.as_bytes());
+        self.bytes.extend_from_slice(text.as_bytes());
     }
 
     #[inline]
     fn integer(&mut self, value: impl itoa::Integer) {
         let text = self.integers.format(value);
-        self.buffer.extend_from_slice(text.as_bytes());
+        self.bytes.extend_from_slice(text.as_bytes());
     }
 
-    /// Three numbers separated by spaces, then a newline.
+    /// Three floats separated by spaces, then a newline.
     #[inline]
-    fn float_triple(&mut self, [a, b, c]: [f32; 3]) {
+    fn float_row(&mut self, [a, b, c]: [f32; 3]) {
         self.float(a);
-        self.buffer.push(b' ');
+        self.bytes.push(b' ');
         self.float(b);
-        self.buffer.push(b' ');
+        self.bytes.push(b' ');
         self.float(c);
-        self.buffer.push(b'\n');
+        self.bytes.push(b'\n');
     }
 
+    /// Three indices separated by spaces, then a newline.
     #[inline]
-    fn flush_if_full(&mut self) -> io::Result<()> {
-        if self.buffer.len() >= CHUNK {
-            self.out.write_all(&self.buffer)?;
-            self.buffer.clear();
+    fn index_row(&mut self, [a, b, c]: [u32; 3]) {
+        self.integer(a);
+        self.bytes.push(b' ');
+        self.integer(b);
+        self.bytes.push(b' ');
+        self.integer(c);
+        self.bytes.push(b'\n');
+    }
+}
+
+/// The output: markup accumulates in `text` and goes out in [`CHUNK`]s; the numbers of the big
+/// arrays are formatted in parallel pieces (see [`Sink::rows`]).
+struct Sink<W: Write> {
+    out: W,
+    text: Text,
+    /// Scratch for [`Sink::rows`], reused across arrays.
+    pieces: Vec<Text>,
+}
+
+impl<W: Write> Sink<W> {
+    fn new(out: W) -> Self {
+        let mut text = Text::default();
+        text.bytes.reserve(CHUNK + 4096);
+        Sink {
+            out,
+            text,
+            pieces: Vec::new(),
+        }
+    }
+
+    fn text(&mut self, text: &str) {
+        self.text.text(text);
+    }
+
+    fn float(&mut self, value: f32) {
+        self.text.float(value);
+    }
+
+    fn integer(&mut self, value: impl itoa::Integer) {
+        self.text.integer(value);
+    }
+
+    /// Writes one line per row. Pieces of [`PIECE_ROWS`] rows are formatted by rayon tasks,
+    /// a batch of [`PIECES_PER_BATCH`] at a time, and written in row order: the bytes are the
+    /// same whatever the thread count, and the scratch memory stays bounded.
+    fn rows<T: Sync>(
+        &mut self,
+        rows: &[T],
+        format: impl Fn(&mut Text, &T) + Sync,
+    ) -> io::Result<()> {
+        self.out.write_all(&self.text.bytes)?;
+        self.text.bytes.clear();
+        if self.pieces.len() < PIECES_PER_BATCH {
+            self.pieces.resize_with(PIECES_PER_BATCH, Text::default);
+        }
+        for batch in rows.chunks(PIECE_ROWS * PIECES_PER_BATCH) {
+            self.pieces
+                .par_iter_mut()
+                .zip(batch.par_chunks(PIECE_ROWS))
+                .for_each(|(piece, piece_rows)| {
+                    piece.bytes.clear();
+                    for row in piece_rows {
+                        format(piece, row);
+                    }
+                });
+            for piece in &self.pieces[..batch.len().div_ceil(PIECE_ROWS)] {
+                self.out.write_all(&piece.bytes)?;
+            }
         }
         Ok(())
     }
 
     fn finish(mut self) -> io::Result<()> {
-        self.out.write_all(&self.buffer)?;
-        self.buffer.clear();
+        self.out.write_all(&self.text.bytes)?;
+        self.text.bytes.clear();
         self.out.flush()
     }
 }
@@ -213,10 +278,10 @@ fn write_geometry<W: Write>(
         sink.text("-array\" count=\"");
         sink.integer(values.len() as u64 * 3);
         sink.text("\">\n");
-        for &value in values.iter() {
-            sink.float_triple(options.up_axis.from_world(value));
-            sink.flush_if_full()?;
-        }
+        let up_axis = options.up_axis;
+        sink.rows(values, |text, &value| {
+            text.float_row(up_axis.from_world(value))
+        })?;
         sink.text("</float_array>\n          <technique_common>\n            <accessor source=\"#");
         sink.text(id);
         sink.text("-");
@@ -246,15 +311,7 @@ fn write_geometry<W: Write>(
     sink.text("-vertices\" offset=\"0\"/>\n          <input semantic=\"NORMAL\" source=\"#");
     sink.text(id);
     sink.text("-normals\" offset=\"0\"/>\n          <p>");
-    for &[a, b, c] in &mesh.triangles {
-        sink.integer(a);
-        sink.buffer.push(b' ');
-        sink.integer(b);
-        sink.buffer.push(b' ');
-        sink.integer(c);
-        sink.buffer.push(b'\n');
-        sink.flush_if_full()?;
-    }
+    sink.rows(&mesh.triangles, |text, &corners| text.index_row(corners))?;
     sink.text("</p>\n        </triangles>\n      </mesh>\n    </geometry>\n");
     Ok(())
 }
