@@ -3,7 +3,7 @@
 //! file, fsync, rename). Prints MB/s of output and the peak-memory growth while writing.
 //!
 //! `cargo bench --bench collada` (set `COLLADA_BENCH_CELLS` to change the grid, default 866:
-//! 751 689 vertices, 1 499 912 triangles).
+//! 751 689 vertices, 1 499 912 triangles). Under `cargo test` it is a quick smoke run.
 
 use floodsph::atomic_file::AtomicFile;
 use floodsph::collada::{write_collada, ColladaOptions, UpAxis};
@@ -148,10 +148,13 @@ fn report(label: &str, bytes: u64, timings: &[Timing]) {
 }
 
 fn main() {
+    // `cargo bench` passes --bench; `cargo test --all-targets` (make test) runs this binary
+    // without it: then a small mesh and one run, a smoke test rather than minutes of benching.
+    let benching = std::env::args().any(|a| a == "--bench");
     let cells: u32 = std::env::var("COLLADA_BENCH_CELLS")
         .ok()
         .and_then(|c| c.parse().ok())
-        .unwrap_or(866);
+        .unwrap_or(if benching { 866 } else { 20 });
     let water = sheet(cells);
     let model = boxy();
     let mut options = ColladaOptions::with_timestamp("2026-01-31T12:00:00Z");
@@ -165,7 +168,7 @@ fn main() {
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
         println!("load average: {}", load.trim());
     }
-    let runs = 5;
+    let runs = if benching { 5 } else { 1 };
 
     for up_axis in [UpAxis::ZUp, UpAxis::YUp] {
         options.up_axis = up_axis;
