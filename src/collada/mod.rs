@@ -4,15 +4,16 @@
 //! What it does: [`write_collada`] streams one `.dae` document holding up to two meshes (the
 //! water, the model), each as indexed shared vertices with per-vertex normals, a material
 //! (translucent blue water, grey model), a visual scene instantiating both and the `<scene>`.
-//! Floats go straight from the input slices into a 64 KiB buffer (no intermediate copy of a
-//! mesh, so memory stays flat whatever the mesh size), formatted shortest-round-trip by `zmij`:
+//! Numbers go straight from the input slices into text pieces of 4096 rows, formatted in
+//! parallel (rayon) and written in order (no copy of a mesh: memory stays flat whatever its
+//! size, and the bytes do not depend on the thread count), floats shortest-round-trip by `zmij`:
 //! reading a file back gives the very same f32 values, and the same inputs give the same bytes.
 //! [`surface_from_model`] turns the model's f64 triangle mesh into a [`SurfaceMesh`] with
 //! area-weighted vertex normals.
 //!
 //! Format choices (docs/collada.md explains them for users):
 //! - the normal shares the position's index (`VERTEX` and `NORMAL` inputs both at `offset="0"`
-//!   of `<triangles>`), the form every reader we test (assimp, pycollada, OpenCOLLADA) loads;
+//!   of `<triangles>`), which every reader we test loads (assimp, pycollada, Blender 3.4);
 //! - world Z up is kept as `Z_UP`, or rotated to `Y_UP` by `(x, y, z) -> (x, z, -y)` (a proper
 //!   rotation, so the winding and the outward normals stay right);
 //! - transparency follows COLLADA 1.4.1 `opaque="A_ONE"`: opacity = alpha of `<transparent>` ×
@@ -238,8 +239,8 @@ impl From<io::Error> for ColladaError {
 ///
 /// A missing or empty mesh is left out (no empty `library_*`, no node); both missing is
 /// [`ColladaError::NothingToExport`]. Every input is checked before the first byte is written,
-/// so a bad input never produces partial output. `out` should not need its own buffer: the
-/// writer buffers 64 KiB chunks itself (an `AtomicFile` or a plain `File` are both fine).
+/// so a bad input never produces partial output. `out` needs no buffer of its own: the writer
+/// hands it pieces of ~120 KB (an `AtomicFile` or a plain `File` are both fine).
 pub fn write_collada<W: Write>(
     out: W,
     water: Option<&SurfaceMesh>,

@@ -1,5 +1,6 @@
 //! The streaming COLLADA emitter: validated meshes in, document bytes out, written as they are
-//! formatted (markup in 64 KiB chunks, number arrays in pieces formatted in parallel).
+//! formatted (markup between two arrays in one write, number arrays in pieces formatted in
+//! parallel).
 //!
 //! Element order follows the 1.4.1 schema (`asset`, libraries, `scene`; inside `<asset>`:
 //! contributor, created, modified, unit, up_axis; inside `<blinn>`/`<lambert>`: diffuse,
@@ -18,9 +19,6 @@ pub(super) struct Object<'a> {
     pub mesh: &'a SurfaceMesh,
     pub look: Look,
 }
-
-/// Flush threshold: large enough that `write` calls are rare, small enough to stay in cache.
-const CHUNK: usize = 1 << 16;
 
 /// Rows (vertices or triangles) per piece formatted by one rayon task: ~120 KB of text.
 const PIECE_ROWS: usize = 4096;
@@ -79,8 +77,9 @@ impl Text {
     }
 }
 
-/// The output: markup accumulates in `text` and goes out in [`CHUNK`]s; the numbers of the big
-/// arrays are formatted in parallel pieces (see [`Sink::rows`]).
+/// The output: markup accumulates in `text` (a few KiB at most) and goes out before each array
+/// and at the end; the numbers of the big arrays are formatted in parallel pieces
+/// (see [`Sink::rows`]).
 struct Sink<W: Write> {
     out: W,
     text: Text,
@@ -90,11 +89,9 @@ struct Sink<W: Write> {
 
 impl<W: Write> Sink<W> {
     fn new(out: W) -> Self {
-        let mut text = Text::default();
-        text.bytes.reserve(CHUNK + 4096);
         Sink {
             out,
-            text,
+            text: Text::default(),
             pieces: Vec::new(),
         }
     }
