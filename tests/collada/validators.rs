@@ -6,8 +6,8 @@
 //!   Debian `opencollada-tools`; the schema's import of the W3C `xml.xsd` is served from
 //!   tests/data/collada/ through an XML catalog (`XML_CATALOG_FILES`), so no network is used.
 //! - `DAEValidator` (`opencollada-tools`): schema, links (every `#id` resolves) and unique ids.
-//! - `assimp info` (`assimp-utils`): loads the file (with its post-processing, which validates
-//!   the data structure and joins identical vertices) and reports meshes, vertices and faces.
+//! - `assimp info` (`assimp-utils`): loads the file (with its default post-processing, which
+//!   joins identical vertices) and reports meshes, vertices and faces.
 //! - pycollada 0.8 in the test venv, strict (`ignore=[]`), through tests/collada/read_back.py.
 
 use crate::common;
