@@ -12,6 +12,7 @@
 pub mod atomic_file;
 pub mod bvh;
 pub mod cli;
+pub mod collada;
 pub mod collision;
 pub mod distance_grid;
 pub mod eos;
