@@ -65,7 +65,10 @@ impl Collider for BoxWalls {
             }
             corrected += hit as usize;
         }
-        CollisionStats { corrected }
+        CollisionStats {
+            corrected,
+            ..Default::default()
+        }
     }
 }
 
