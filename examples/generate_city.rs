@@ -94,11 +94,41 @@ impl Obj {
         let storeys = ((height / STOREY).round() as usize).max(1);
         let bays = |length: f64| ((length / BAY).round() as usize).max(1);
         // Outward normals (OBJ axes: y up): south +z, east +x, north −z, west −x.
-        self.panel([x0, 0.0, z1], [width, 0.0, 0.0], [0.0, height, 0.0], bays(width), storeys);
-        self.panel([x1, 0.0, z1], [0.0, 0.0, -depth], [0.0, height, 0.0], bays(depth), storeys);
-        self.panel([x1, 0.0, z0], [-width, 0.0, 0.0], [0.0, height, 0.0], bays(width), storeys);
-        self.panel([x0, 0.0, z0], [0.0, 0.0, depth], [0.0, height, 0.0], bays(depth), storeys);
-        self.panel([x0, height, z1], [width, 0.0, 0.0], [0.0, 0.0, -depth], 1, 1);
+        self.panel(
+            [x0, 0.0, z1],
+            [width, 0.0, 0.0],
+            [0.0, height, 0.0],
+            bays(width),
+            storeys,
+        );
+        self.panel(
+            [x1, 0.0, z1],
+            [0.0, 0.0, -depth],
+            [0.0, height, 0.0],
+            bays(depth),
+            storeys,
+        );
+        self.panel(
+            [x1, 0.0, z0],
+            [-width, 0.0, 0.0],
+            [0.0, height, 0.0],
+            bays(width),
+            storeys,
+        );
+        self.panel(
+            [x0, 0.0, z0],
+            [0.0, 0.0, depth],
+            [0.0, height, 0.0],
+            bays(depth),
+            storeys,
+        );
+        self.panel(
+            [x0, height, z1],
+            [width, 0.0, 0.0],
+            [0.0, 0.0, -depth],
+            1,
+            1,
+        );
     }
 }
 
@@ -109,7 +139,10 @@ fn main() {
         std::process::exit(2);
     }
     let Ok(seed) = args[1].parse::<u64>() else {
-        eprintln!("error: SEED: expected an unsigned integer, found `{}`", args[1]);
+        eprintln!(
+            "error: SEED: expected an unsigned integer, found `{}`",
+            args[1]
+        );
         std::process::exit(2);
     };
     let mut rng = SplitMix64(seed);

@@ -385,7 +385,8 @@ fn distance_reflection_has_a_larger_angle_of_reflection() {
     assert_eq!((stats.reflected, stats.pushed_out), (1, 0));
 }
 
-/// Eq 20 by hand: a particle at rest at `dist < d` receives exactly `c (2d − dist)` along n.
+/// Eq 20 by hand: a particle at rest at `dist < d` receives exactly `c (2d − dist) Δt` along n
+/// (the push-out as a spring of stiffness `c`, see distance.rs).
 #[test]
 fn eq20_push_out_adds_the_documented_kick() {
     let field = tank_field();
@@ -395,7 +396,7 @@ fn eq20_push_out_adds_the_documented_kick() {
     let mut x = [x0];
     let mut v = [Vec3::zeros()];
     c.resolve(&[x0], &mut x, &mut v, 1e-3);
-    let kick = config.push_out_gain * (2.0 * H - 0.3 * H);
+    let kick = config.push_out_gain * (2.0 * H - 0.3 * H) * 1e-3;
     assert!(
         (v[0] - Vec3::new(0.0, 0.0, kick)).norm() < 1e-12,
         "{:?}",
@@ -423,9 +424,7 @@ fn resting_layer_hovers_near_d_and_stays_calm() {
             .collect();
         let mut v = vec![Vec3::zeros(); n];
         // Released from rest between 0.9 d and 3 d: they fall into the band and bounce, the
-        // bounces decaying with c_R; measure the last second. (A particle released deep in the
-        // band is first thrown up hard: the push-out acts once per pass, so its acceleration
-        // scales as 1/Δt, up to 6.5 m/s from d/2 at Δt = 1e-4 s; see distance.rs.)
+        // bounces decaying with c_R; measure the last second.
         let steps = (3.0 / dt) as usize;
         let settle = (2.0 / dt) as usize;
         let (mut lo, mut hi, mut vmax) = (f64::INFINITY, 0.0f64, 0.0f64);
@@ -438,14 +437,14 @@ fn resting_layer_hovers_near_d_and_stays_calm() {
                 }
             }
         });
-        // Steady hover (module docs of distance.rs): a particle leaves the band at w and comes
-        // back at w; in the band it is reflected to c_R·w and pushed by ≈ c·d per pass over a
-        // penetration ≈ w·Δt, i.e. accelerated by c·d/Δt: w² = c_R² w² + 2 c d w, so
-        // w = 2cd / (1 − c_R²), lift w²/(2g) above d. 25 % margin on w for the discreteness
-        // (the kick per pass is c(2d − dist), slightly above c·d; the first bounces are over).
+        // Steady hover: a particle that enters the band at speed w is reflected to c_R·w and
+        // pushed by the spring, c(2d − dist)·Δt ≈ c·d·Δt per pass, so the bounce speed settles
+        // at w = c·d·Δt / (1 − c_R) (the spring's pull at the band's edge, c·d = 4g by
+        // default, beats gravity, so nothing sinks deeper); 2× margin for the passes a bounce
+        // spends in the band, plus one step of gravity.
         let cfg = distance_config();
-        let w = 2.0 * cfg.push_out_gain * H / (1.0 - cfg.restitution.powi(2));
-        let bound = 1.25 * w + 9.81 * dt;
+        let w = cfg.push_out_gain * H * dt / (1.0 - cfg.restitution);
+        let bound = 2.0 * w + 9.81 * dt;
         eprintln!("dt {dt}: z in [{lo}, {hi}], vmax {vmax}, w {w}");
         assert!(vmax <= bound, "dt {dt}: speed {vmax} above {bound}");
         let lift = bound * bound / (2.0 * 9.81);

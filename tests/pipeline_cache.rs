@@ -9,7 +9,9 @@ use std::path::Path;
 use std::process::Command;
 
 fn make(sandbox: &Sandbox, args: &[&str]) -> common::Run {
-    let bin = Path::new(env!("CARGO_BIN_EXE_preprocess")).parent().unwrap();
+    let bin = Path::new(env!("CARGO_BIN_EXE_preprocess"))
+        .parent()
+        .unwrap();
     let mut command = Command::new("make");
     command
         .current_dir(sandbox.dir.path())
@@ -27,7 +29,9 @@ fn make(sandbox: &Sandbox, args: &[&str]) -> common::Run {
 }
 
 fn grid_params(cell_size: f64) -> String {
-    format!("GRID_CELL_SIZE := {cell_size}\nGRID_BAND := 0.04\nMESH_UP_AXIS := y\nMESH_SCALE := 1\n")
+    format!(
+        "GRID_CELL_SIZE := {cell_size}\nGRID_BAND := 0.04\nMESH_UP_AXIS := y\nMESH_SCALE := 1\n"
+    )
 }
 
 /// `make -q` exits 0 when the target is up to date and 1 when it would rebuild it.
@@ -52,21 +56,27 @@ fn grid_rebuilds_for_mesh_and_grid_parameters_only() {
     // A simulation parameter changes: the grid stays.
     pause();
     sandbox.write("scene.toml", "# viscosity = 0.002\n");
-    assert!(up_to_date(&sandbox), "changing the scene file must not rebuild the grid");
+    assert!(
+        up_to_date(&sandbox),
+        "changing the scene file must not rebuild the grid"
+    );
     let run = make(&sandbox, &["grid"]);
     assert!(!run.ok().contains("preprocess"), "preprocess ran again");
 
     // The cell size changes: the grid is rebuilt, and differs.
     pause();
     sandbox.write("grid.mk", grid_params(0.01));
-    assert!(!up_to_date(&sandbox), "a new cell size must rebuild the grid");
+    assert!(
+        !up_to_date(&sandbox),
+        "a new cell size must rebuild the grid"
+    );
     assert!(make(&sandbox, &["grid"]).ok().contains("preprocess"));
     let second = std::fs::read(&grid).unwrap();
     assert_ne!(first, second);
 
     // The mesh changes: rebuilt again.
     pause();
-    sandbox.write("box.obj", mesh.replace("v 1.2 0.6 0.3", "v 1.2 0.6 0.31"));
+    sandbox.write("box.obj", mesh.replace("v 1.2 0.6 0.0", "v 1.2 0.6 0.01"));
     assert!(!up_to_date(&sandbox), "a new mesh must rebuild the grid");
     make(&sandbox, &["grid"]).ok();
     assert_ne!(std::fs::read(&grid).unwrap(), second);

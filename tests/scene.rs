@@ -137,7 +137,8 @@ fn model_defaults_follow_the_support_radius() {
     assert_eq!(collision.restitution, 0.45);
     assert!(close(collision.distance, h));
     assert!(close(model.grid_band, 2.0 * h));
-    assert!(close(collision.push_out, (9.81 / h).sqrt()));
+    // Spring stiffness 2 g (1 + H/h) / d, H the column height (0.6 m in dam_break.toml).
+    assert!(close(collision.push_out, 2.0 * 9.81 * (1.0 + 0.6 / h) / h));
     assert_eq!(scene.grid_path().unwrap(), dir.path().join("city.grid"));
 }
 
@@ -533,19 +534,21 @@ fn syntax_error_and_missing_file() {
 
 #[test]
 fn blocks_off_the_lattice_take_the_sites_whose_centres_are_inside() {
+    // The lattice is anchored at the first block's corner (x = 0): centres at (i + ½) 0.05.
     let text = "[simulation]\nduration = 1\nfps = 10\nparticle_spacing = 0.05\n\
                 [domain]\nmin = [-1.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n\
-                [[fluid]]\nmin = [-0.97, 0.0, 0.0]\nmax = [-0.84, 0.05, 0.05]\n";
+                [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.05, 0.05]\n\
+                [[fluid]]\nmin = [0.33, 0.0, 0.0]\nmax = [0.46, 0.05, 0.05]\n";
     let scene = Scene::parse(text, Path::new("inline.toml")).unwrap();
     let positions = scene.fluid_positions();
-    // x centres at -1 + (i + ½) 0.05: -0.975 (outside), -0.925, -0.875 (inside), -0.825 (outside).
+    // First block: 0.025, 0.075. Second: 0.325 (outside), 0.375, 0.425 (inside), 0.475 (outside).
     let x: Vec<f64> = positions.iter().map(|p| p.x).collect();
-    assert_eq!(x.len(), 2, "{x:?}");
-    assert!(
-        (x[0] + 0.925).abs() < 1e-12 && (x[1] + 0.875).abs() < 1e-12,
-        "{x:?}"
-    );
-    assert_eq!(scene.particle_count(), 2);
+    let expected = [0.025, 0.075, 0.375, 0.425];
+    assert_eq!(x.len(), expected.len(), "{x:?}");
+    for (got, want) in x.iter().zip(expected) {
+        assert!((got - want).abs() < 1e-12, "{x:?}");
+    }
+    assert_eq!(scene.particle_count(), 4);
 }
 
 #[test]

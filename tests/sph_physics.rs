@@ -2,7 +2,7 @@
 //! hydrostatic pressure (tests/data/hydrostatic_tank_pressure.csv), and byte-identical results
 //! at any thread count (METHOD.md section 1).
 
-use floodsph::collision::{CollisionStats, Collider, NoCollider};
+use floodsph::collision::{Collider, CollisionStats, NoCollider};
 use floodsph::eos::EquationOfState;
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
@@ -92,11 +92,20 @@ fn momentum_is_conserved_without_gravity_or_walls() {
     let mut random = Random(11);
     let mut points = lattice_block(Vec3::zeros(), Vec3::repeat(0.6), s);
     for x in &mut points {
-        *x += Vec3::new(random.next() - 0.5, random.next() - 0.5, random.next() - 0.5) * 0.4 * s;
+        *x += Vec3::new(
+            random.next() - 0.5,
+            random.next() - 0.5,
+            random.next() - 0.5,
+        ) * 0.4
+            * s;
     }
     let mut particles = Particles::at_rest(points, 1000.0);
     for v in &mut particles.velocity {
-        *v = Vec3::new(random.next() - 0.5, random.next() - 0.5, random.next() - 0.5);
+        *v = Vec3::new(
+            random.next() - 0.5,
+            random.next() - 0.5,
+            random.next() - 0.5,
+        );
     }
     let mut params = FluidParameters::water(s, 20.0);
     params.gravity = Vec3::zeros();
@@ -138,9 +147,13 @@ fn lattice_density_is_rest_density_within_the_kernel_error() {
         let mut particles = Particles::at_rest(points, 1000.0);
         let mut params = FluidParameters::water(s, 20.0);
         params.support_radius = ratio * s;
-        let mut solver =
-            Solver::new(params, NeighbourMethod::UniformGrid, Vec3::zeros(), Vec3::repeat(1.0))
-                .unwrap();
+        let mut solver = Solver::new(
+            params,
+            NeighbourMethod::UniformGrid,
+            Vec3::zeros(),
+            Vec3::repeat(1.0),
+        )
+        .unwrap();
         solver.initialise(&mut particles).unwrap();
         let centre = Vec3::repeat(6.5 * s);
         let i = (0..particles.len())
@@ -208,7 +221,10 @@ fn byte_identical_at_one_and_two_threads() {
         let one = run(1);
         let two = run(2);
         assert!(one.len() > 1000);
-        assert!(bits(&one) == bits(&two), "{method:?}: 1 and 2 threads differ");
+        assert!(
+            bits(&one) == bits(&two),
+            "{method:?}: 1 and 2 threads differ"
+        );
         // The fluid moved: the test compares a real flow, not a state at rest.
         assert!(one.velocity.iter().any(|v| v.norm() > 0.1));
     }
@@ -216,7 +232,10 @@ fn byte_identical_at_one_and_two_threads() {
 
 /// `(z, p)` rows of the reference file (after its `#` header and column names).
 fn reference_pressure() -> Vec<(f64, f64)> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/hydrostatic_tank_pressure.csv");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/hydrostatic_tank_pressure.csv"
+    );
     let text = std::fs::read_to_string(path).unwrap();
     text.lines()
         .filter(|l| !l.starts_with('#'))
@@ -229,7 +248,9 @@ fn reference_pressure() -> Vec<(f64, f64)> {
 }
 
 fn interpolate(table: &[(f64, f64)], z: f64) -> f64 {
-    let k = table.partition_point(|&(zk, _)| zk <= z).clamp(1, table.len() - 1);
+    let k = table
+        .partition_point(|&(zk, _)| zk <= z)
+        .clamp(1, table.len() - 1);
     let ((z0, p0), (z1, p1)) = (table[k - 1], table[k]);
     p0 + (p1 - p0) * (z - z0) / (z1 - z0)
 }
@@ -244,9 +265,17 @@ fn hydrostatic_column_settles_to_rho_g_depth() {
     let points = lattice_block(Vec3::zeros(), Vec3::new(width, width, depth), s);
     let mut particles = Particles::at_rest(points, 1000.0);
     let mut params = FluidParameters::water(s, 20.0);
-    params.artificial_viscosity = std::env::var("ALPHA").map(|a| a.parse().unwrap()).unwrap_or(0.3);
+    params.artificial_viscosity = std::env::var("ALPHA")
+        .map(|a| a.parse().unwrap())
+        .unwrap_or(0.3);
     let h = params.support_radius;
-    let mut solver = Solver::new(params, NeighbourMethod::CellIndex, Vec3::repeat(-0.1), Vec3::new(0.7, 0.7, 2.1)).unwrap();
+    let mut solver = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::repeat(-0.1),
+        Vec3::new(0.7, 0.7, 2.1),
+    )
+    .unwrap();
     solver.initialise(&mut particles).unwrap();
     let mut time = 0.0;
     let mut peak_energy: f64 = 0.0;
@@ -258,7 +287,10 @@ fn hydrostatic_column_settles_to_rho_g_depth() {
         steps += 1;
         peak_energy = peak_energy.max(stats.kinetic_energy);
         if steps % 200 == 0 {
-            eprintln!("t {time:.3} ke {:.3e} maxv {:.3} drho {:.4}", stats.kinetic_energy, stats.max_speed, stats.max_density_error);
+            eprintln!(
+                "t {time:.3} ke {:.3e} maxv {:.3} drho {:.4}",
+                stats.kinetic_energy, stats.max_speed, stats.max_density_error
+            );
         }
     }
     let table = reference_pressure();
@@ -270,28 +302,67 @@ fn hydrostatic_column_settles_to_rho_g_depth() {
             let expected = interpolate(&table, x.z);
             let error = (particles.pressure[i] - expected) / (1000.0 * 9.81 * depth);
             worst = worst.max(error.abs());
-            if i % 7 == 0 { eprintln!("z {:.3} p {:.1} ref {:.1}", x.z, particles.pressure[i], expected); }
+            if i % 7 == 0 {
+                eprintln!(
+                    "z {:.3} p {:.1} ref {:.1}",
+                    x.z, particles.pressure[i], expected
+                );
+            }
         }
     }
-    eprintln!("worst {worst} steps {steps} peak {peak_energy} n {}", particles.len());
-    let on_wall = particles.position.iter().filter(|x| x.x <= 1e-9 || x.y <= 1e-9 || x.z <= 1e-9 || x.x >= width - 1e-9 || x.y >= width - 1e-9).count();
+    eprintln!(
+        "worst {worst} steps {steps} peak {peak_energy} n {}",
+        particles.len()
+    );
+    let on_wall = particles
+        .position
+        .iter()
+        .filter(|x| {
+            x.x <= 1e-9 || x.y <= 1e-9 || x.z <= 1e-9 || x.x >= width - 1e-9 || x.y >= width - 1e-9
+        })
+        .count();
     let zmax = particles.position.iter().map(|x| x.z).fold(0.0, f64::max);
     let mut hist = [0usize; 12];
     let mut rho = [0f64; 12];
-    for (x, d) in particles.position.iter().zip(&particles.density) { let b = ((x.z / 0.1) as usize).min(11); hist[b] += 1; rho[b] += d; }
-    for b in 0..12 { eprintln!("layer {b}: {} particles, mean rho {:.1}", hist[b], rho[b] / hist[b].max(1) as f64); }
+    for (x, d) in particles.position.iter().zip(&particles.density) {
+        let b = ((x.z / 0.1) as usize).min(11);
+        hist[b] += 1;
+        rho[b] += d;
+    }
+    for b in 0..12 {
+        eprintln!(
+            "layer {b}: {} particles, mean rho {:.1}",
+            hist[b],
+            rho[b] / hist[b].max(1) as f64
+        );
+    }
     eprintln!("on wall {on_wall} zmax {zmax}");
     let (mut sz, mut sp, mut szz, mut szp, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut rho_in = 0.0;
     for i in 0..particles.len() {
         let x = particles.position[i];
-        if x.x > h && x.x < width - h && x.y > h && x.y < width - h && x.z > 2.0 * h && x.z < zmax - 2.0 * h {
+        if x.x > h
+            && x.x < width - h
+            && x.y > h
+            && x.y < width - h
+            && x.z > 2.0 * h
+            && x.z < zmax - 2.0 * h
+        {
             let p = particles.pressure[i];
-            sz += x.z; sp += p; szz += x.z * x.z; szp += x.z * p; cnt += 1.0; rho_in += particles.density[i];
+            sz += x.z;
+            sp += p;
+            szz += x.z * x.z;
+            szp += x.z * p;
+            cnt += 1.0;
+            rho_in += particles.density[i];
         }
     }
     let slope = (cnt * szp - sz * sp) / (cnt * szz - sz * sz);
     let icpt = (sp - slope * sz) / cnt;
-    eprintln!("slope {slope} (ref -9810) zero at {} n {cnt} rho_in {}", -icpt / slope, rho_in / cnt);
+    eprintln!(
+        "slope {slope} (ref -9810) zero at {} n {cnt} rho_in {}",
+        -icpt / slope,
+        rho_in / cnt
+    );
     panic!();
 }

@@ -35,7 +35,8 @@ struct Cli {
 fn main() -> ExitCode {
     run(|| {
         let cli = Cli::parse();
-        let scene = Scene::load(&cli.scene).with_context(|| format!("reading {}", cli.scene.display()))?;
+        let scene =
+            Scene::load(&cli.scene).with_context(|| format!("reading {}", cli.scene.display()))?;
         let options = RunOptions {
             output: cli.output,
             grid: cli.grid,

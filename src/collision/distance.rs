@@ -95,7 +95,12 @@ impl DistanceConfig {
         let r = self.restitution;
         check("restitution", r, (0.0..=1.0).contains(&r), "in [0, 1]")?;
         let c = self.push_out_gain;
-        check("push_out_gain", c, c >= 0.0, "a non-negative stiffness in 1/s²")?;
+        check(
+            "push_out_gain",
+            c,
+            c >= 0.0,
+            "a non-negative stiffness in 1/s²",
+        )?;
         let e = self.surface_offset;
         check(
             "surface_offset",

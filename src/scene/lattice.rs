@@ -51,7 +51,10 @@ fn index_box(scene: &Scene, index: usize) -> IndexBox {
 /// The corner the lattice is anchored at: the first block's `min` (the domain's when there is
 /// no fluid, which yields no sites anyway).
 fn lattice_origin(scene: &Scene) -> [f64; 3] {
-    scene.fluid.first().map_or(scene.domain.min, |block| block.min)
+    scene
+        .fluid
+        .first()
+        .map_or(scene.domain.min, |block| block.min)
 }
 
 /// Sites of block `index` on their own (before removing overlaps).

@@ -262,7 +262,11 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         save_checkpoint(&options.output, scene, &clock, &particles)?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
-        progress.set_message(format!("t = {:.3} s, {} particles", clock.time, particles.len()));
+        progress.set_message(format!(
+            "t = {:.3} s, {} particles",
+            clock.time,
+            particles.len()
+        ));
     }
     let summary = RunSummary {
         particles_initial,

@@ -7,11 +7,11 @@
 //! before any output is written.
 
 use super::SimulationError;
+use crate::bvh::Bvh;
 use crate::collision::{
     Collider, DistanceCollider, DistanceConfig, FluidSide, IntersectionCollider,
     IntersectionConfig, NoCollider,
 };
-use crate::bvh::Bvh;
 use crate::distance_grid::DistanceGrid;
 use crate::geometry::Vec3;
 use crate::mesh::{load_obj, ObjOptions, UpAxis};

@@ -178,11 +178,19 @@ impl Solver {
     /// If particles were added since [`initialise`](Self::initialise) beyond what the
     /// cell-index keys can hold: call `initialise` after adding particles, it reports this as
     /// an error.
-    pub fn step(&mut self, particles: &mut Particles, dt: f64, collider: &dyn Collider) -> StepStats {
+    pub fn step(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+    ) -> StepStats {
         if self.acceleration.len() != particles.len() {
             // Particles were added or removed by the caller: start from a consistent state.
             if let Err(error) = self.update(particles) {
-                panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+                panic!(
+                    "{}: call Solver::initialise after adding particles",
+                    crate::cli::chain(&error)
+                );
             }
         }
         let half = 0.5 * dt;
@@ -202,7 +210,10 @@ impl Solver {
         );
         let (removed, non_finite) = self.remove_outside(particles);
         if let Err(error) = self.update_forces(particles) {
-            panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+            panic!(
+                "{}: call Solver::initialise after adding particles",
+                crate::cli::chain(&error)
+            );
         }
         kick(&mut particles.velocity, &self.acceleration, half);
         self.measure(particles);
@@ -273,7 +284,12 @@ impl Solver {
         particles
             .velocity
             .par_chunks(CHUNK)
-            .map(|chunk| chunk.iter().map(|v| 0.5 * m * v.norm_squared()).sum::<f64>())
+            .map(|chunk| {
+                chunk
+                    .iter()
+                    .map(|v| 0.5 * m * v.norm_squared())
+                    .sum::<f64>()
+            })
             .collect_into_vec(&mut self.energy_chunks);
         self.last.kinetic_energy = self.energy_chunks.iter().sum();
     }

@@ -55,9 +55,7 @@ pub(crate) fn density_and_pressure(
                 sum += kernels.poly6((x - positions[j as usize]).norm_squared());
             }
             *rho = m * sum;
-            *p = params
-                .equation_of_state
-                .pressure(*rho, params.rest_density);
+            *p = params.equation_of_state.pressure(*rho, params.rest_density);
         });
 }
 
@@ -242,7 +240,10 @@ mod tests {
         // Eq 14 would give half of this. Tolerance 1e-5 relative: M is quoted to 6 digits.
         let expected = -gradient / params.rest_density * 0.949828;
         let a = acceleration[centre];
-        assert!((a.z - expected).abs() < 1e-5 * expected.abs(), "{a:?} vs {expected}");
+        assert!(
+            (a.z - expected).abs() < 1e-5 * expected.abs(),
+            "{a:?} vs {expected}"
+        );
         assert!(a.x.abs() < 1e-9 && a.y.abs() < 1e-9, "{a:?}");
     }
 }
