@@ -1,0 +1,375 @@
+//! The water surface of a particle frame: marching cubes over the SPH colour field, welded,
+//! fitted onto the model and optionally smoothed (METHOD.md section 4).
+//!
+//! Pipeline of [`reconstruct_surface`]:
+//! 1. [`density_field`]: particles are binned into bricks of grid cells (only bricks their support
+//!    reaches exist); each brick's vertices get the colour field `c(x) = Σ_j m/ρ0 W(x − x_j, h)`
+//!    (poly6, Eq 12 with `ρ_j = ρ0`: ≈ 1 inside the fluid, 0 outside).
+//! 2. [`extract`]: marching cubes per brick, one vertex per crossed grid edge, outward normals
+//!    `−∇c`; bricks run in parallel.
+//! 3. [`weld`]: bricks merged by global edge key (deterministic numbering).
+//! 4. [`fitting`] (Eq 21, only with a model): vertices within `d_s` of the model moved onto it.
+//! 5. [`smoothing`] (optional, off by default): Taubin λ/μ iterations.
+//! 6. Positions rounded to f32 (the output type), then coincident vertices merged and degenerate
+//!    triangles dropped (a no-op unless fitting or f32 rounding made vertices coincide).
+//!
+//! Defaults and why:
+//! - cell size `0.5 s` (`s` the particle spacing): two cells per particle resolve the lattice
+//!   blur of the field; halving it costs 8× and changes the sphere test's error little.
+//! - iso-level: the colour field of a lattice block at rest at its true face, half a spacing
+//!   beyond its outermost particles ([`density_field::flat_face_iso_level`], computed exactly
+//!   from the kernel; 0.498 for `h = 2s`). A block at rest therefore reconstructs at its true
+//!   boundary; on a sphere of radius `R` the surface sits about `0.1 h²/R` inside (curvature).
+//! - `d_s = h` (the paper's choice).
+//!
+//! Without a model the mesh is closed and edge-manifold (the grid border is always outside the
+//! fluid; ambiguous cube faces are resolved by one fixed rule). It does not read frames or write
+//! files: the `reconstruct` binary does, with [`crate::ply`].
+
+pub mod density_field;
+pub mod extract;
+pub mod fitting;
+pub mod smoothing;
+pub mod weld;
+
+use crate::cli::{Classify, ExitKind};
+use crate::geometry::{SurfaceField, Vec3};
+use crate::surface_mesh::SurfaceMesh;
+use density_field::{brick_coords, brick_key, BrickField, FieldScale, Grid, MAX_GRID_INDEX};
+use extract::{BrickMesh, EdgeSlots};
+use rayon::prelude::*;
+
+/// The default cell size as a fraction of the particle spacing.
+pub const DEFAULT_CELL_FRACTION: f64 = 0.5;
+
+/// What [`reconstruct_surface`] needs to know about the fluid and the grid. Units: m, kg, kg/m³.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReconstructionParameters {
+    /// Initial lattice spacing of the particles `s`, m.
+    pub particle_spacing: f64,
+    /// SPH support radius `h`, m (must exceed `particle_spacing`; `2 s` is typical).
+    pub support_radius: f64,
+    /// Mass of one particle `m`, kg.
+    pub particle_mass: f64,
+    /// Rest density `ρ0`, kg/m³ (`m / ρ0` is a particle's volume in the colour field).
+    pub rest_density: f64,
+    /// Marching-cubes cell edge, m (default `0.5 s`).
+    pub cell_size: f64,
+    /// Iso-level of the colour field (dimensionless); `None`: the flat-face level (see module
+    /// doc).
+    pub iso_level: Option<f64>,
+    /// Fitting distance `d_s`, m; `None`: `h`. Ignored without a model.
+    pub fit_distance: Option<f64>,
+    /// Taubin smoothing iterations (default 0: off).
+    pub smoothing_iterations: usize,
+}
+
+impl ReconstructionParameters {
+    /// Defaults for a fluid sampled at spacing `s` with support radius `h`: water (`ρ0 = 1000`),
+    /// `m = ρ0 s³`, cell `0.5 s`, flat-face iso-level, `d_s = h`, no smoothing.
+    pub fn new(particle_spacing: f64, support_radius: f64) -> Self {
+        let rest_density = 1000.0;
+        ReconstructionParameters {
+            particle_spacing,
+            support_radius,
+            particle_mass: rest_density * particle_spacing.powi(3),
+            rest_density,
+            cell_size: DEFAULT_CELL_FRACTION * particle_spacing,
+            iso_level: None,
+            fit_distance: None,
+            smoothing_iterations: 0,
+        }
+    }
+
+    /// `m / ρ0`, m³.
+    pub fn particle_volume(&self) -> f64 {
+        self.particle_mass / self.rest_density
+    }
+
+    /// The iso-level actually used.
+    pub fn effective_iso_level(&self) -> f64 {
+        self.iso_level.unwrap_or_else(|| {
+            density_field::flat_face_iso_level(
+                self.particle_spacing,
+                self.support_radius,
+                self.particle_volume(),
+            )
+        })
+    }
+
+    /// `d_s` actually used, m.
+    pub fn effective_fit_distance(&self) -> f64 {
+        self.fit_distance.unwrap_or(self.support_radius)
+    }
+
+    /// Checks every field; the error names the field, its value and what was expected.
+    pub fn validate(&self) -> Result<(), ReconstructError> {
+        let check = |name: &'static str, value: f64, ok: bool, expected: &'static str| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(ReconstructError::InvalidParameter {
+                    name,
+                    value,
+                    expected,
+                })
+            }
+        };
+        let (s, h) = (self.particle_spacing, self.support_radius);
+        check("particle_spacing", s, s > 0.0, "a positive length in m")?;
+        check(
+            "support_radius",
+            h,
+            h > s,
+            "more than particle_spacing (2 x spacing is typical)",
+        )?;
+        check(
+            "particle_mass",
+            self.particle_mass,
+            self.particle_mass > 0.0,
+            "a positive mass in kg",
+        )?;
+        check(
+            "rest_density",
+            self.rest_density,
+            self.rest_density > 0.0,
+            "a positive density in kg/m3",
+        )?;
+        check(
+            "cell_size",
+            self.cell_size,
+            self.cell_size > 0.0 && self.cell_size <= h && h / self.cell_size <= 32.0,
+            "a length between support_radius / 32 and support_radius",
+        )?;
+        if let Some(iso) = self.iso_level {
+            check(
+                "iso_level",
+                iso,
+                iso > 0.0,
+                "a positive colour-field value (about 0.5)",
+            )?;
+        }
+        if let Some(d) = self.fit_distance {
+            check("fit_distance", d, d >= 0.0, "a non-negative length in m")?;
+        }
+        Ok(())
+    }
+}
+
+/// Why a surface could not be reconstructed (all are bad input).
+#[derive(Debug, thiserror::Error)]
+pub enum ReconstructError {
+    #[error("{name} = {value}: expected {expected}")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+    #[error("particle {index}: position ({x}, {y}, {z}) is not finite")]
+    NonFinitePosition {
+        index: usize,
+        x: f64,
+        y: f64,
+        z: f64,
+    },
+    #[error(
+        "the particles span {extent} m along {axis}, more than {max_cells} cells of {cell_size} m: \
+         use a larger cell size or remove stray particles"
+    )]
+    DomainTooLarge {
+        axis: char,
+        extent: f64,
+        max_cells: i64,
+        cell_size: f64,
+    },
+}
+
+impl Classify for ReconstructError {
+    fn exit_kind(&self) -> ExitKind {
+        ExitKind::BadInput
+    }
+}
+
+/// Figures of one reconstruction, for the binary's summary line.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReconstructionStats {
+    pub particles: usize,
+    pub cell_size: f64,
+    pub iso_level: f64,
+    /// Bricks evaluated and the grid vertices they hold (the field's cost).
+    pub bricks: usize,
+    pub grid_vertices: usize,
+    pub vertices: usize,
+    pub triangles: usize,
+    /// Vertices moved onto the model by fitting.
+    pub fitted_vertices: usize,
+    /// Vertices merged and triangles dropped by the final cleanup (non-zero only when fitting or
+    /// rounding to f32 made vertices coincide).
+    pub merged_vertices: usize,
+    pub dropped_triangles: usize,
+}
+
+/// The water surface of particles at `positions` (m): closed where it does not touch `obstacle`,
+/// fitted onto `obstacle` where it comes within `d_s`. No particles: an empty mesh.
+pub fn reconstruct_surface(
+    positions: &[Vec3],
+    params: &ReconstructionParameters,
+    obstacle: Option<&dyn SurfaceField>,
+) -> Result<(SurfaceMesh, ReconstructionStats), ReconstructError> {
+    params.validate()?;
+    let iso = params.effective_iso_level();
+    let mut stats = ReconstructionStats {
+        particles: positions.len(),
+        cell_size: params.cell_size,
+        iso_level: iso,
+        ..Default::default()
+    };
+    if let Some(index) = positions
+        .iter()
+        .position(|p| !p.iter().all(|x| x.is_finite()))
+    {
+        let p = positions[index];
+        return Err(ReconstructError::NonFinitePosition {
+            index,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        });
+    }
+    if positions.is_empty() {
+        return Ok((SurfaceMesh::default(), stats));
+    }
+
+    let grid = make_grid(positions, params)?;
+    let grid_positions: Vec<[f64; 3]> = positions.par_iter().map(|p| grid.to_grid(p)).collect();
+    let (keys, ranges, members) = bin_particles(&grid, &grid_positions);
+    stats.bricks = keys.len();
+    stats.grid_vertices = keys.len() * (grid.brick as usize + 3).pow(3);
+
+    let iso_raw =
+        iso / FieldScale::new(params.particle_volume(), params.support_radius, grid.cell).factor;
+    let bricks: Vec<BrickMesh> = keys
+        .par_iter()
+        .zip(ranges.par_iter())
+        .map_init(
+            || (BrickField::new(grid.brick), EdgeSlots::new(grid.brick)),
+            |(field, slots), (&key, range)| {
+                let members = &members[range.0 as usize..range.1 as usize];
+                field.splat(&grid, brick_coords(key), members, &grid_positions);
+                let mut out = BrickMesh::default();
+                extract::extract_brick(&grid, field, iso_raw, slots, &mut out);
+                out
+            },
+        )
+        .collect();
+    let mut mesh = weld::weld(&bricks);
+    drop(bricks);
+
+    let mut fitted = vec![false; mesh.positions.len()];
+    if let Some(model) = obstacle {
+        fitted = fitting::fit_to_model(&mut mesh.positions, model, params.effective_fit_distance());
+        stats.fitted_vertices = fitted.iter().filter(|&&f| f).count();
+    }
+    smoothing::taubin(&mut mesh, params.smoothing_iterations, &fitted, obstacle);
+
+    for p in &mut mesh.positions {
+        *p = p.map(|x| x as f32 as f64);
+    }
+    let cleanup = weld::clean_after_fitting(&mut mesh, &mut fitted);
+    stats.merged_vertices = cleanup.merged_vertices;
+    stats.dropped_triangles = cleanup.dropped_triangles;
+
+    let surface = SurfaceMesh {
+        positions: mesh
+            .positions
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect(),
+        normals: mesh
+            .normals
+            .iter()
+            .map(|n| [n.x as f32, n.y as f32, n.z as f32])
+            .collect(),
+        triangles: mesh.triangles,
+    };
+    stats.vertices = surface.positions.len();
+    stats.triangles = surface.triangles.len();
+    Ok((surface, stats))
+}
+
+/// The grid: origin a multiple of the cell size, far enough below the particles that no
+/// particle's support reaches brick coordinate 0's ghost layer; brick size the smallest power of
+/// two of at least four supports (so that the halo of a brick stays a modest share of it).
+fn make_grid(
+    positions: &[Vec3],
+    params: &ReconstructionParameters,
+) -> Result<Grid, ReconstructError> {
+    let (min, max) = positions
+        .par_iter()
+        .fold(
+            || (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        )
+        .reduce(
+            || (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(a, b), (c, d)| (a.inf(&c), b.sup(&d)),
+        );
+    let cell = params.cell_size;
+    let support = params.support_radius / cell;
+    let brick = ((4.0 * support).ceil() as u64)
+        .next_power_of_two()
+        .clamp(16, 64) as i64;
+    let pad = support.ceil() as i64 + 2 + brick;
+    let mut origin = Vec3::zeros();
+    for axis in 0..3 {
+        let first = (min[axis] / cell).floor() as i64 - pad;
+        origin[axis] = first as f64 * cell;
+        let cells = ((max[axis] - origin[axis]) / cell).ceil() as i64 + pad + 2 * brick;
+        if cells > MAX_GRID_INDEX {
+            return Err(ReconstructError::DomainTooLarge {
+                axis: ['x', 'y', 'z'][axis],
+                extent: max[axis] - min[axis],
+                max_cells: MAX_GRID_INDEX - 2 * (pad + 2 * brick),
+                cell_size: cell,
+            });
+        }
+    }
+    Ok(Grid {
+        origin,
+        cell,
+        support,
+        brick,
+    })
+}
+
+/// Bricks reached by some particle (ascending key), each with its particles (ascending index).
+#[allow(clippy::type_complexity)]
+fn bin_particles(
+    grid: &Grid,
+    grid_positions: &[[f64; 3]],
+) -> (Vec<u64>, Vec<(u32, u32)>, Vec<u32>) {
+    let mut pairs: Vec<(u64, u32)> = grid_positions
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(i, g)| {
+            let [(x0, x1), (y0, y1), (z0, z1)] = [0, 1, 2].map(|k| grid.brick_range(g[k]));
+            (z0..=z1).flat_map(move |z| {
+                (y0..=y1)
+                    .flat_map(move |y| (x0..=x1).map(move |x| (brick_key([x, y, z]), i as u32)))
+            })
+        })
+        .collect();
+    pairs.par_sort_unstable();
+    let mut keys = Vec::new();
+    let mut ranges = Vec::new();
+    let mut start = 0usize;
+    for i in 1..=pairs.len() {
+        if i == pairs.len() || pairs[i].0 != pairs[start].0 {
+            keys.push(pairs[start].0);
+            ranges.push((start as u32, i as u32));
+            start = i;
+        }
+    }
+    let members = pairs.into_iter().map(|(_, i)| i).collect();
+    (keys, ranges, members)
+}

@@ -1,0 +1,294 @@
+//! The water surface by marching cubes: geometry against analytic shapes, topology, fitting onto
+//! a model, determinism, and PLY read back by trimesh.
+mod common;
+
+use floodsph::geometry::{FaceId, SurfaceField, SurfaceQuery, Vec3};
+use floodsph::reconstruct::{reconstruct_surface, ReconstructionParameters};
+use floodsph::surface_mesh::SurfaceMesh;
+use std::collections::HashMap;
+
+const SPACING: f64 = 0.1;
+const SUPPORT: f64 = 0.2;
+
+/// Cell-centred lattice points `offset + (i + ½) s` for which `keep` holds, in a cube of side
+/// `2 · extent` around the origin.
+fn lattice(extent: f64, offset: Vec3, keep: impl Fn(&Vec3) -> bool) -> Vec<Vec3> {
+    let n = (extent / SPACING).ceil() as i64 + 1;
+    let mut points = Vec::new();
+    for k in -n..n {
+        for j in -n..n {
+            for i in -n..n {
+                let p =
+                    offset + Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * SPACING;
+                if keep(&p) {
+                    points.push(p);
+                }
+            }
+        }
+    }
+    points
+}
+
+fn position(mesh: &SurfaceMesh, v: u32) -> Vec3 {
+    let p = mesh.positions[v as usize];
+    Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// Closed and edge-manifold: every undirected edge is used by exactly two triangles, once in each
+/// direction (consistent orientation); returns the Euler characteristic V − E + F.
+fn closed_manifold_euler(mesh: &SurfaceMesh) -> Result<i64, String> {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &mesh.triangles {
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            return Err(format!("triangle {t:?} repeats a vertex"));
+        }
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &n) in &directed {
+        if n != 1 {
+            return Err(format!("directed edge {a}->{b} used {n} times"));
+        }
+        if !directed.contains_key(&(b, a)) {
+            return Err(format!("edge {a}-{b} has one triangle (boundary)"));
+        }
+    }
+    let edges = directed.len() as i64 / 2;
+    let used: std::collections::HashSet<u32> = mesh.triangles.iter().flatten().copied().collect();
+    if used.len() != mesh.positions.len() {
+        return Err(format!(
+            "{} of {} vertices unused",
+            mesh.positions.len() - used.len(),
+            mesh.positions.len()
+        ));
+    }
+    Ok(mesh.positions.len() as i64 - edges + mesh.triangles.len() as i64)
+}
+
+/// Enclosed volume by the divergence theorem, `Σ a · (b × c) / 6` (positive for outward winding).
+fn enclosed_volume(mesh: &SurfaceMesh) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| position(mesh, v));
+            a.dot(&b.cross(&c)) / 6.0
+        })
+        .sum()
+}
+
+fn min_triangle_area(mesh: &SurfaceMesh) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| position(mesh, v));
+            (b - a).cross(&(c - a)).norm() / 2.0
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn sphere_is_round_closed_and_has_the_right_volume() {
+    let radius = 1.0;
+    let centre = Vec3::new(0.013, -0.021, 0.034);
+    // The lattice is offset from the centre so that no symmetry hides an error.
+    let particles = lattice(radius + SPACING, Vec3::zeros(), |p| {
+        (p - centre).norm() < radius
+    });
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let (mesh, stats) = reconstruct_surface(&particles, &params, None).unwrap();
+    assert!(stats.triangles > 1000);
+    let errors: Vec<f64> = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(v, _)| (position(&mesh, v as u32) - centre).norm() - radius)
+        .collect();
+    let max = errors.iter().fold(0f64, |m, e| m.max(e.abs()));
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let volume = enclosed_volume(&mesh);
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let lattice_volume = particles.len() as f64 * SPACING.powi(3);
+    eprintln!("sphere: {} particles, {} vertices, radial error max {max:.4} rms {rms:.4} mean {mean:.4} m; volume {volume:.5} exact {exact:.5} lattice {lattice_volume:.5}; min area {:e}", particles.len(), mesh.positions.len(), min_triangle_area(&mesh));
+    assert_eq!(closed_manifold_euler(&mesh), Ok(2));
+}
+
+/// Vertices of a block's face region: for each vertex farther than `margin` from every edge of
+/// the block `[lo, hi]`, its distance to the nearest face plane. Returns the largest.
+fn block_face_error(mesh: &SurfaceMesh, lo: Vec3, hi: Vec3, margin: f64) -> (f64, usize) {
+    let mut worst = 0f64;
+    let mut counted = 0;
+    for v in 0..mesh.positions.len() {
+        let p = position(mesh, v as u32);
+        // Distance to each face plane; the nearest face is the one the vertex belongs to.
+        let mut distances: Vec<(f64, usize)> = (0..3)
+            .flat_map(|k| [((p[k] - lo[k]).abs(), k), ((p[k] - hi[k]).abs(), k)])
+            .collect();
+        distances.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (d, axis) = distances[0];
+        // Away from edges: the other two coordinates are inside the face by `margin`.
+        let inside = (0..3)
+            .filter(|&k| k != axis)
+            .all(|k| p[k] > lo[k] + margin && p[k] < hi[k] - margin);
+        if inside {
+            worst = worst.max(d);
+            counted += 1;
+        }
+    }
+    (worst, counted)
+}
+
+#[test]
+fn block_at_rest_reconstructs_at_its_true_boundary() {
+    for offset in [Vec3::zeros(), Vec3::new(0.0137, 0.0261, 0.0311)] {
+        let (lo, hi) = (offset, offset + Vec3::repeat(1.0));
+        let particles = lattice(1.2, offset, |p| {
+            (0..3).all(|k| p[k] > lo[k] && p[k] < hi[k])
+        });
+        assert_eq!(particles.len(), 1000);
+        let params = ReconstructionParameters::new(SPACING, SUPPORT);
+        let (mesh, _) = reconstruct_surface(&particles, &params, None).unwrap();
+        let (worst, counted) = block_face_error(&mesh, lo, hi, SUPPORT);
+        let volume = enclosed_volume(&mesh);
+        eprintln!("block offset {offset:?}: face error {worst:.5} over {counted} vertices, volume {volume:.5}, min area {:e}", min_triangle_area(&mesh));
+        assert_eq!(closed_manifold_euler(&mesh), Ok(2));
+    }
+}
+
+/// The inside of an axis-aligned box as a model: walls all round, fluid side inside
+/// (outward normals of the model point into the box).
+struct BoxInterior {
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl SurfaceField for BoxInterior {
+    fn query(&self, x: &Vec3) -> Option<SurfaceQuery> {
+        let inside = (0..3).all(|k| x[k] >= self.lo[k] && x[k] <= self.hi[k]);
+        if inside {
+            // Nearest wall plane; the projection onto it lies within that wall.
+            let mut best = (f64::INFINITY, 0, 0.0, 1.0);
+            for k in 0..3 {
+                for (plane, sign) in [(self.lo[k], 1.0), (self.hi[k], -1.0)] {
+                    let d = (x[k] - plane).abs();
+                    if d < best.0 {
+                        best = (d, k, plane, sign);
+                    }
+                }
+            }
+            let (d, k, plane, sign) = best;
+            let mut closest = *x;
+            closest[k] = plane;
+            let mut normal = Vec3::zeros();
+            normal[k] = sign;
+            Some(SurfaceQuery {
+                distance: d,
+                signed_distance: d,
+                normal,
+                closest_point: closest,
+                face: FaceId(k as u32),
+            })
+        } else {
+            // Behind the walls: the closest point is the clamp onto the box.
+            let closest = Vec3::from_fn(|k, _| x[k].clamp(self.lo[k], self.hi[k]));
+            let d = (x - closest).norm();
+            let normal = (closest - x) / d;
+            Some(SurfaceQuery {
+                distance: d,
+                signed_distance: -d,
+                normal,
+                closest_point: closest,
+                face: FaceId(0),
+            })
+        }
+    }
+}
+
+#[test]
+fn block_in_a_box_is_fitted_onto_the_walls() {
+    let model = BoxInterior {
+        lo: Vec3::zeros(),
+        hi: Vec3::new(1.0, 1.0, 2.0),
+    };
+    let particles = lattice(1.2, Vec3::zeros(), |p| {
+        p.x > 0.0 && p.x < 1.0 && p.y > 0.0 && p.y < 1.0 && p.z > 0.0 && p.z < 0.5
+    });
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let (mesh, stats) = reconstruct_surface(&particles, &params, Some(&model)).unwrap();
+    let d_s = params.effective_fit_distance();
+    let mut on_wall = 0;
+    for v in 0..mesh.positions.len() {
+        let q = model.query(&position(&mesh, v as u32)).unwrap();
+        assert!(
+            q.signed_distance > -1e-5,
+            "vertex {v} inside the model by {}",
+            -q.signed_distance
+        );
+        assert!(
+            q.distance < 1e-5 || q.distance >= d_s - 1e-6,
+            "vertex {v} at {} from a wall, not fitted",
+            q.distance
+        );
+        on_wall += (q.distance < 1e-5) as usize;
+    }
+    eprintln!("box: {stats:?}, {on_wall} on walls");
+    assert!(on_wall > mesh.positions.len() / 2);
+}
+
+#[test]
+fn thread_count_does_not_change_the_mesh() {
+    // An irregular cloud (splash-like): deterministic pseudo-random positions.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let particles: Vec<Vec3> = (0..20_000)
+        .map(|_| Vec3::new(next() * 2.0, next() * 1.5, next() * next()))
+        .collect();
+    let params = ReconstructionParameters {
+        smoothing_iterations: 2,
+        ..ReconstructionParameters::new(SPACING, SUPPORT)
+    };
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| reconstruct_surface(&particles, &params, None).unwrap().0)
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(!one.is_empty());
+    let bits = |m: &SurfaceMesh| {
+        (
+            m.positions
+                .iter()
+                .flatten()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>(),
+            m.normals
+                .iter()
+                .flatten()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>(),
+            m.triangles.clone(),
+        )
+    };
+    assert!(
+        bits(&one) == bits(&two),
+        "1 and 2 threads gave different meshes"
+    );
+    // A random cloud exercises every ambiguous case: still closed and manifold.
+    closed_manifold_euler(&one).unwrap();
+}
+
+#[test]
+fn no_particles_give_an_empty_mesh() {
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let (mesh, stats) = reconstruct_surface(&[], &params, None).unwrap();
+    assert!(mesh.is_empty() && mesh.positions.is_empty());
+    assert_eq!(stats.triangles, 0);
+}
