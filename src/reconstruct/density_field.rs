@@ -123,12 +123,18 @@ pub fn brick_coords(key: u64) -> [i64; 3] {
 }
 
 /// The colour field of one brick: vertices `bB − 1 ..= bB + B + 1` along each axis.
+///
+/// Values are f32 (relative precision 1e-7 on a field of order 1, far below anything the surface
+/// resolves); the squared distances are computed in f64 in global grid coordinates and rounded
+/// once, so every brick computes the same term for the same particle and vertex.
 pub struct BrickField {
     /// Vertices per axis (`B + 3`).
     pub side: usize,
-    pub values: Vec<f64>,
+    pub values: Vec<f32>,
     /// Global index of local vertex 0 (the ghost vertex `bB − 1`).
     pub first: [i64; 3],
+    /// Scratch: `(I − g_x)²` over a particle's whole x range.
+    dx2: Vec<f32>,
 }
 
 impl BrickField {
@@ -138,6 +144,7 @@ impl BrickField {
             side,
             values: vec![0.0; side * side * side],
             first: [0; 3],
+            dx2: Vec::new(),
         }
     }
 
@@ -149,7 +156,7 @@ impl BrickField {
     /// Field at local vertex (0-based, including the ghost layer).
     #[inline]
     pub fn at(&self, local: [usize; 3]) -> f64 {
-        self.values[self.index(local)]
+        self.values[self.index(local)] as f64
     }
 
     /// Fills the field of brick `b` from the particles `members` (indices into `grid_positions`,
@@ -163,37 +170,49 @@ impl BrickField {
     ) {
         self.values.fill(0.0);
         self.first = [0, 1, 2].map(|k| b[k] * grid.brick - 1);
-        let last = self.first.map(|f| f + self.side as i64 - 1);
+        let first = self.first;
+        let last = first.map(|f| f + self.side as i64 - 1);
         let h2 = grid.support * grid.support;
         let side = self.side;
         for &particle in members {
             let g = grid_positions[particle as usize];
-            let (z0, z1) = clipped(g[2], grid.support, self.first[2], last[2]);
+            // The particle's whole x range, unclipped, so the terms do not depend on the brick.
+            let (gx0, gx1) = clipped(g[0], grid.support, i64::MIN, i64::MAX);
+            let (x_lo, x_hi) = (gx0.max(first[0]), gx1.min(last[0]));
+            if x_lo > x_hi {
+                continue;
+            }
+            self.dx2.clear();
+            self.dx2.extend((gx0..=gx1).map(|ix| {
+                let dx = ix as f64 - g[0];
+                (dx * dx) as f32
+            }));
+            let (z0, z1) = clipped(g[2], grid.support, first[2], last[2]);
             for iz in z0..=z1 {
                 let dz = iz as f64 - g[2];
                 let rz = h2 - dz * dz;
                 if rz <= 0.0 {
                     continue;
                 }
-                let (y0, y1) = clipped(g[1], rz.sqrt(), self.first[1], last[1]);
+                let (y0, y1) = clipped(g[1], rz.sqrt(), first[1], last[1]);
                 for iy in y0..=y1 {
                     let dy = iy as f64 - g[1];
                     let ry = rz - dy * dy;
                     if ry <= 0.0 {
                         continue;
                     }
-                    let (x0, x1) = clipped(g[0], ry.sqrt(), self.first[0], last[0]);
+                    let (x0, x1) = clipped(g[0], ry.sqrt(), first[0], last[0]);
                     if x0 > x1 {
                         continue;
                     }
-                    let row = ((iz - self.first[2]) as usize * side
-                        + (iy - self.first[1]) as usize)
-                        * side;
-                    let start = row + (x0 - self.first[0]) as usize;
-                    let cells = &mut self.values[start..start + (x1 - x0 + 1) as usize];
-                    for (offset, value) in cells.iter_mut().enumerate() {
-                        let dx = (x0 + offset as i64) as f64 - g[0];
-                        let t = (ry - dx * dx).max(0.0);
+                    let ry = ry as f32;
+                    let row = ((iz - first[2]) as usize * side + (iy - first[1]) as usize) * side;
+                    let start = row + (x0 - first[0]) as usize;
+                    let count = (x1 - x0 + 1) as usize;
+                    let cells = &mut self.values[start..start + count];
+                    let dx2 = &self.dx2[(x0 - gx0) as usize..(x0 - gx0) as usize + count];
+                    for (value, &d2) in cells.iter_mut().zip(dx2) {
+                        let t = (ry - d2).max(0.0);
                         *value += t * t * t;
                     }
                 }

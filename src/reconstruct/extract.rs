@@ -83,7 +83,7 @@ pub fn extract_brick(
                 let base = row + cx;
                 let mut case = 0usize;
                 for (corner, stride) in corner_stride.iter().enumerate() {
-                    if field.values[base + stride] > iso {
+                    if field.values[base + stride] as f64 > iso {
                         case |= 1 << corner;
                     }
                 }
