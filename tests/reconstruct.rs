@@ -110,7 +110,53 @@ fn sphere_is_round_closed_and_has_the_right_volume() {
     let volume = enclosed_volume(&mesh);
     let exact = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let lattice_volume = particles.len() as f64 * SPACING.powi(3);
-    eprintln!("sphere: {} particles, {} vertices, radial error max {max:.4} rms {rms:.4} mean {mean:.4} m; volume {volume:.5} exact {exact:.5} lattice {lattice_volume:.5}; min area {:e}", particles.len(), mesh.positions.len(), min_triangle_area(&mesh));
+    eprintln!(
+        "sphere: {} particles, {} vertices, radial error max {max:.4} rms {rms:.4} mean {mean:.4} m; \
+         volume {volume:.5} exact {exact:.5} lattice {lattice_volume:.5}; min area {:e}",
+        particles.len(),
+        mesh.positions.len(),
+        min_triangle_area(&mesh)
+    );
+    // Curvature: on a ball the flat-face iso-level sits inside the true radius by
+    // delta = h^2 / (10 R) to leading order (the kernel mass between the tangent plane and the
+    // sphere, (1/2R) * integral of rho^2 W over the plane = 315 h / (2560 R), divided by the
+    // field's slope at the face P(0) = 315 / (256 h)).
+    let delta = SUPPORT * SUPPORT / (10.0 * radius);
+    // Max: the particles' cubes (the fluid they stand for) fill the lattice points inside R, so
+    // their union lies between the balls of radius R -/+ sqrt(3) s / 2 (half a cube diagonal);
+    // the colour field is monotone in the set it smooths, so the surface lies between those two
+    // balls' iso-surfaces, shifted by delta. (Measured: 0.036 m.)
+    assert!(
+        max < 3f64.sqrt() / 2.0 * SPACING + delta,
+        "max radial error {max}"
+    );
+    // RMS: an error spread uniformly over the staircase band [-s/2, s/2] has RMS s / sqrt(12);
+    // the smoothing over h = 2 s can only reduce it. (Measured: 0.011 m.)
+    assert!(rms < SPACING / 12f64.sqrt(), "rms radial error {rms}");
+    // Mean: the curvature shift, within a tenth of a spacing for the lattice's irregularity.
+    // (Measured: -0.0034 m, delta = 0.004 m.)
+    assert!(
+        (mean + delta).abs() < 0.1 * SPACING,
+        "mean radial error {mean}"
+    );
+    // Volume: the particles stand for N s^3 of fluid; the surface shrinks it by the curvature
+    // shift, (1 - delta/R)^3. The prediction is first order in (h/R)^2; the next order and the
+    // staircase average are well below 0.5 % here (measured agreement: 0.003 %).
+    let predicted = lattice_volume * (1.0 - delta / radius).powi(3);
+    assert!(
+        (volume / predicted - 1.0).abs() < 0.005,
+        "volume {volume} vs predicted {predicted}"
+    );
+    // Against the ball itself: the lattice's count error |N s^3 / V - 1| (0.12 % here) plus the
+    // curvature shrinkage 3 delta / R (1.2 %) plus the 0.5 % above. (Measured: -1.07 %.)
+    let bound = (lattice_volume / exact - 1.0).abs() + 3.0 * delta / radius + 0.005;
+    assert!(
+        (volume / exact - 1.0).abs() < bound,
+        "volume {volume} vs exact {exact}"
+    );
+    // Triangles are never degenerate (crossings stay 1e-3 cells from grid corners).
+    assert!(min_triangle_area(&mesh) > 0.0);
+    assert_eq!(stats.merged_vertices + stats.dropped_triangles, 0);
     assert_eq!(closed_manifold_euler(&mesh), Ok(2));
 }
 
@@ -139,20 +185,83 @@ fn block_face_error(mesh: &SurfaceMesh, lo: Vec3, hi: Vec3, margin: f64) -> (f64
     (worst, counted)
 }
 
+/// Colour field of the half-space lattice `z < 0` (layers at `-(k + 1/2) s`), by direct summation
+/// of the poly6 kernel: independent of the library's bricks.
+fn half_space_field(x: f64, y: f64, z: f64) -> f64 {
+    let c = 315.0 / (64.0 * std::f64::consts::PI * SUPPORT.powi(9));
+    let mut sum = 0.0;
+    for k in 0..4 {
+        for j in -4..4 {
+            for i in -4..4 {
+                let d = Vec3::new(
+                    x - (i as f64 + 0.5) * SPACING,
+                    y - (j as f64 + 0.5) * SPACING,
+                    z + (k as f64 + 0.5) * SPACING,
+                );
+                let r2 = d.norm_squared();
+                if r2 < SUPPORT * SUPPORT {
+                    sum += SPACING.powi(3) * c * (SUPPORT * SUPPORT - r2).powi(3);
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// How far from a flat face marching cubes may put it: the lattice ripple (the exact iso-surface
+/// of the half-space lattice field, found by bisection, wanders around the face because the
+/// iso-level is the field's *lateral average*) plus linear interpolation along a cell edge,
+/// `cell^2 / 8 * max|c''| / min|c'|` near the face.
+fn flat_face_bound(iso: f64, cell: f64) -> f64 {
+    let (mut ripple, mut curvature, mut slope) = (0f64, 0f64, f64::INFINITY);
+    let n = 12;
+    for a in 0..n {
+        for b in 0..n {
+            let (x, y) = (a as f64 / n as f64 * SPACING, b as f64 / n as f64 * SPACING);
+            let (mut lo, mut hi) = (-SPACING / 2.0, SPACING / 2.0);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if half_space_field(x, y, mid) > iso {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            ripple = ripple.max(lo.abs());
+            let e = 1e-4;
+            for step in -4..=4 {
+                let z = step as f64 / 4.0 * cell;
+                let f = |z| half_space_field(x, y, z);
+                slope = slope.min(((f(z + e) - f(z - e)) / (2.0 * e)).abs());
+                curvature = curvature.max(((f(z + e) - 2.0 * f(z) + f(z - e)) / (e * e)).abs());
+            }
+        }
+    }
+    ripple + cell * cell / 8.0 * curvature / slope
+}
+
 #[test]
 fn block_at_rest_reconstructs_at_its_true_boundary() {
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    // + 1e-6 m: rounding to f32 at 1 m (6e-8) with margin.
+    let bound = flat_face_bound(params.effective_iso_level(), params.cell_size) + 1e-6;
+    // Aligned with the grid (faces on grid planes: corners at the iso-level, the degenerate case)
+    // and offset from it.
     for offset in [Vec3::zeros(), Vec3::new(0.0137, 0.0261, 0.0311)] {
         let (lo, hi) = (offset, offset + Vec3::repeat(1.0));
         let particles = lattice(1.2, offset, |p| {
             (0..3).all(|k| p[k] > lo[k] && p[k] < hi[k])
         });
         assert_eq!(particles.len(), 1000);
-        let params = ReconstructionParameters::new(SPACING, SUPPORT);
-        let (mesh, _) = reconstruct_surface(&particles, &params, None).unwrap();
+        let (mesh, stats) = reconstruct_surface(&particles, &params, None).unwrap();
+        // Away from edges by h, the kernel sees a half-space: the bound applies.
         let (worst, counted) = block_face_error(&mesh, lo, hi, SUPPORT);
-        let volume = enclosed_volume(&mesh);
-        eprintln!("block offset {offset:?}: face error {worst:.5} over {counted} vertices, volume {volume:.5}, min area {:e}", min_triangle_area(&mesh));
+        eprintln!("block offset {offset:?}: face error {worst:.5} m (bound {bound:.5}) over {counted} vertices");
+        assert!(counted > 500);
+        assert!(worst < bound, "face error {worst} beyond {bound}");
         assert_eq!(closed_manifold_euler(&mesh), Ok(2));
+        assert!(min_triangle_area(&mesh) > 0.0);
+        assert_eq!(stats.merged_vertices + stats.dropped_triangles, 0);
     }
 }
 
