@@ -401,3 +401,34 @@ fn no_particles_give_an_empty_mesh() {
     assert!(mesh.is_empty() && mesh.positions.is_empty());
     assert_eq!(stats.triangles, 0);
 }
+
+#[test]
+fn cavity_inside_a_large_block_is_found_and_interior_is_skipped() {
+    // A 4 m block (deep interior bricks exist) with a spherical cavity of radius 0.4 m.
+    let centre = Vec3::new(2.3, 1.7, 2.1);
+    let cavity = 0.4;
+    let particles = lattice(4.2, Vec3::zeros(), |p| {
+        (0..3).all(|k| p[k] > 0.0 && p[k] < 4.0) && (p - centre).norm() > cavity
+    });
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let (mesh, stats) = reconstruct_surface(&particles, &params, None).unwrap();
+    assert!(stats.interior_bricks > 0, "{stats:?}");
+    // Two closed surfaces (outer box, cavity): Euler characteristic 2 + 2.
+    assert_eq!(closed_manifold_euler(&mesh), Ok(4));
+    // The cavity's surface: within the sphere-test bound of its radius (see above), facing in.
+    let mut cavity_vertices = 0;
+    for v in 0..mesh.positions.len() {
+        let p = position(&mesh, v as u32);
+        if (p - centre).norm() < 1.0 {
+            cavity_vertices += 1;
+            assert!(
+                ((p - centre).norm() - cavity).abs()
+                    < 3f64.sqrt() / 2.0 * SPACING + SUPPORT * SUPPORT / (10.0 * cavity)
+            );
+            let n = mesh.normals[v];
+            // The fluid's outward normal on a cavity points towards the cavity's centre.
+            assert!(Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64).dot(&(centre - p)) > 0.0);
+        }
+    }
+    assert!(cavity_vertices > 100);
+}

@@ -81,7 +81,7 @@ fn build_cases() -> [CaseTriangles; 256] {
         for face in &faces {
             for k in 0..4 {
                 let (here, after) = (face[k], face[(k + 1) % 4]);
-                if !(inside(here) && !inside(after)) {
+                if !inside(here) || inside(after) {
                     continue;
                 }
                 // An exit (inside -> outside walking counter-clockwise): join it to the entry

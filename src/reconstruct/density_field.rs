@@ -58,6 +58,17 @@ pub fn flat_face_iso_level(spacing: f64, support_radius: f64, volume: f64) -> f6
     half_space_colour(0.0, spacing, support_radius, volume)
 }
 
+/// Colour field deep inside a lattice block at rest (every layer on both sides), 1.004 for
+/// `h = 2s`: the reference for "clearly inside".
+pub fn lattice_interior_colour(spacing: f64, support_radius: f64, volume: f64) -> f64 {
+    let layers = (support_radius / spacing).ceil() as i64 + 1;
+    (-layers..=layers)
+        .map(|k| poly6_plane_integral(k as f64 * spacing, support_radius))
+        .sum::<f64>()
+        * volume
+        / (spacing * spacing)
+}
+
 /// Converts colour-field values to the unscaled sums the bricks accumulate.
 #[derive(Copy, Clone, Debug)]
 pub struct FieldScale {
@@ -218,6 +229,73 @@ impl BrickField {
                 }
             }
         }
+    }
+}
+
+/// Colour field (unscaled) at a coarse subset of a brick's vertices, every `stride` cells
+/// (`stride` divides the brick size), for classifying deep-interior bricks cheaply: a particle
+/// touches about `(h / (stride · cell))³ · 4` samples instead of `(h / cell)³ · 4` vertices.
+pub struct CoarseField {
+    stride: i64,
+    side: usize,
+    values: Vec<f32>,
+}
+
+impl CoarseField {
+    pub fn new(brick: i64, stride: i64) -> Self {
+        let side = (brick / stride) as usize + 1;
+        CoarseField {
+            stride,
+            side,
+            values: vec![0.0; side * side * side],
+        }
+    }
+
+    /// The smallest sampled value over brick `b`'s closed box (its own vertices `bB ..= bB + B`).
+    pub fn min_over_brick(
+        &mut self,
+        grid: &Grid,
+        b: [i64; 3],
+        members: &[u32],
+        grid_positions: &[[f64; 3]],
+    ) -> f32 {
+        self.values.fill(0.0);
+        let base = b.map(|x| x * grid.brick);
+        let (k, side) = (self.stride, self.side as i64);
+        let h2 = grid.support * grid.support;
+        // Sample indices j (global vertex base + j k) within r of g.
+        let range = |g: f64, r: f64, base: i64| -> (i64, i64) {
+            let lo = ((g - r - base as f64) / k as f64).ceil() as i64;
+            let hi = ((g + r - base as f64) / k as f64).floor() as i64;
+            (lo.max(0), hi.min(side - 1))
+        };
+        for &particle in members {
+            let g = grid_positions[particle as usize];
+            let (z0, z1) = range(g[2], grid.support, base[2]);
+            for jz in z0..=z1 {
+                let dz = (base[2] + jz * k) as f64 - g[2];
+                let rz = h2 - dz * dz;
+                if rz <= 0.0 {
+                    continue;
+                }
+                let (y0, y1) = range(g[1], rz.sqrt(), base[1]);
+                for jy in y0..=y1 {
+                    let dy = (base[1] + jy * k) as f64 - g[1];
+                    let ry = rz - dy * dy;
+                    if ry <= 0.0 {
+                        continue;
+                    }
+                    let (x0, x1) = range(g[0], ry.sqrt(), base[0]);
+                    let row = ((jz * side + jy) * side) as usize;
+                    for jx in x0..=x1 {
+                        let dx = (base[0] + jx * k) as f64 - g[0];
+                        let t = (ry - dx * dx).max(0.0);
+                        self.values[row + jx as usize] += (t * t * t) as f32;
+                    }
+                }
+            }
+        }
+        self.values.iter().copied().fold(f32::INFINITY, f32::min)
     }
 }
 

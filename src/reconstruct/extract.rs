@@ -158,3 +158,28 @@ fn gradient(field: &BrickField, v: [usize; 3]) -> Vec3 {
     }
     g
 }
+
+/// For each face of the brick's own box (−x, +x, −y, +y, −z, +z), whether a vertex on it is
+/// outside (field at or below `iso`): the surface may continue into the neighbour across it.
+pub fn faces_with_outside(grid: &Grid, field: &BrickField, iso: f64) -> [bool; 6] {
+    let b = grid.brick as usize;
+    let mut result = [false; 6];
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for (side, layer) in [(0usize, 1usize), (1, b + 1)] {
+            'face: for i in 1..=b + 1 {
+                for j in 1..=b + 1 {
+                    let mut local = [0usize; 3];
+                    local[axis] = layer;
+                    local[u] = i;
+                    local[v] = j;
+                    if field.at(local) <= iso {
+                        result[2 * axis + side] = true;
+                        break 'face;
+                    }
+                }
+            }
+        }
+    }
+    result
+}

@@ -35,7 +35,9 @@ pub mod weld;
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::{SurfaceField, Vec3};
 use crate::surface_mesh::SurfaceMesh;
-use density_field::{brick_coords, brick_key, BrickField, FieldScale, Grid, MAX_GRID_INDEX};
+use density_field::{
+    brick_coords, brick_key, BrickField, CoarseField, FieldScale, Grid, MAX_GRID_INDEX,
+};
 use extract::{BrickMesh, EdgeSlots};
 use rayon::prelude::*;
 
@@ -198,6 +200,8 @@ pub struct ReconstructionStats {
     pub iso_level: f64,
     /// Bricks evaluated and the grid vertices they hold (the field's cost).
     pub bricks: usize,
+    /// Bricks skipped as deep interior (no surface can cross them).
+    pub interior_bricks: usize,
     pub grid_vertices: usize,
     pub vertices: usize,
     pub triangles: usize,
@@ -243,25 +247,21 @@ pub fn reconstruct_surface(
     let grid = make_grid(positions, params)?;
     let grid_positions: Vec<[f64; 3]> = positions.par_iter().map(|p| grid.to_grid(p)).collect();
     let (keys, ranges, members) = bin_particles(&grid, &grid_positions);
-    stats.bricks = keys.len();
-    stats.grid_vertices = keys.len() * (grid.brick as usize + 3).pow(3);
-
-    let iso_raw =
-        iso / FieldScale::new(params.particle_volume(), params.support_radius, grid.cell).factor;
-    let bricks: Vec<BrickMesh> = keys
-        .par_iter()
-        .zip(ranges.par_iter())
-        .map_init(
-            || (BrickField::new(grid.brick), EdgeSlots::new(grid.brick)),
-            |(field, slots), (&key, range)| {
-                let members = &members[range.0 as usize..range.1 as usize];
-                field.splat(&grid, brick_coords(key), members, &grid_positions);
-                let mut out = BrickMesh::default();
-                extract::extract_brick(&grid, field, iso_raw, slots, &mut out);
-                out
-            },
-        )
-        .collect();
+    let scale = FieldScale::new(params.particle_volume(), params.support_radius, grid.cell);
+    let (bricks, skipped) = evaluate_bricks(
+        &grid,
+        &keys,
+        &ranges,
+        &members,
+        &grid_positions,
+        params,
+        iso,
+        scale,
+    );
+    stats.bricks = bricks.len();
+    stats.interior_bricks = skipped;
+    stats.grid_vertices = bricks.len() * (grid.brick as usize + 3).pow(3);
+    let bricks: Vec<BrickMesh> = bricks.into_iter().map(|(_, mesh)| mesh).collect();
     let mut mesh = weld::weld(&bricks);
     drop(bricks);
 
@@ -372,4 +372,89 @@ fn bin_particles(
     }
     let members = pairs.into_iter().map(|(_, i)| i).collect();
     (keys, ranges, members)
+}
+
+/// Classifies bricks and runs marching cubes on those the surface may cross; returns them (with
+/// their index in `keys`, ascending) and the number of bricks skipped.
+///
+/// Deep-interior skip: a brick whose field, sampled about every particle spacing, is everywhere
+/// above `iso + ½ (c_interior − iso)` (≈ 0.75 for `h = 2s`) is not evaluated. To keep the mesh
+/// closed whatever the classification, any skipped brick next to an evaluated brick with an
+/// outside vertex on their common face is evaluated too, until none is left: a cell face with a
+/// sign change always has an outside vertex on a brick face, so no surface edge is cut. What can
+/// be lost is only a closed bubble lying wholly inside a skipped brick, where no sample spaced a
+/// particle apart comes near the iso-level (a void of about one particle: not a surface).
+#[allow(clippy::too_many_arguments)]
+fn evaluate_bricks(
+    grid: &Grid,
+    keys: &[u64],
+    ranges: &[(u32, u32)],
+    members: &[u32],
+    grid_positions: &[[f64; 3]],
+    params: &ReconstructionParameters,
+    iso: f64,
+    scale: FieldScale,
+) -> (Vec<(usize, BrickMesh)>, usize) {
+    let iso_raw = iso / scale.factor;
+    let interior = density_field::lattice_interior_colour(
+        params.particle_spacing,
+        params.support_radius,
+        params.particle_volume(),
+    );
+    let threshold = ((iso + 0.5 * (interior - iso)) / scale.factor) as f32;
+    // Largest power-of-two stride (dividing the brick size) of at most one particle spacing.
+    let stride = {
+        let cells_per_spacing = (params.particle_spacing / grid.cell).floor().max(1.0) as u64;
+        (1u64 << (63 - cells_per_spacing.leading_zeros())).min(grid.brick as u64) as i64
+    };
+    let members_of = |i: usize| &members[ranges[i].0 as usize..ranges[i].1 as usize];
+    let mut evaluate: Vec<bool> = (0..keys.len())
+        .into_par_iter()
+        .map_init(
+            || CoarseField::new(grid.brick, stride),
+            |coarse, i| {
+                coarse.min_over_brick(grid, brick_coords(keys[i]), members_of(i), grid_positions)
+                    <= threshold
+            },
+        )
+        .collect();
+    let mut pending: Vec<usize> = (0..keys.len()).filter(|&i| evaluate[i]).collect();
+    let mut done: Vec<(usize, BrickMesh)> = Vec::with_capacity(pending.len());
+    while !pending.is_empty() {
+        let round: Vec<(usize, BrickMesh, [bool; 6])> = pending
+            .par_iter()
+            .map_init(
+                || (BrickField::new(grid.brick), EdgeSlots::new(grid.brick)),
+                |(field, slots), &i| {
+                    field.splat(grid, brick_coords(keys[i]), members_of(i), grid_positions);
+                    let mut out = BrickMesh::default();
+                    extract::extract_brick(grid, field, iso_raw, slots, &mut out);
+                    (i, out, extract::faces_with_outside(grid, field, iso_raw))
+                },
+            )
+            .collect();
+        let mut next = Vec::new();
+        for (i, mesh, faces) in round {
+            let b = brick_coords(keys[i]);
+            for (face, &outside) in faces.iter().enumerate() {
+                let mut n = b;
+                n[face / 2] += if face % 2 == 0 { -1 } else { 1 };
+                if !outside || n[face / 2] < 0 {
+                    continue;
+                }
+                if let Ok(j) = keys.binary_search(&brick_key(n)) {
+                    if !evaluate[j] {
+                        evaluate[j] = true;
+                        next.push(j);
+                    }
+                }
+            }
+            done.push((i, mesh));
+        }
+        next.sort_unstable();
+        pending = next;
+    }
+    done.sort_unstable_by_key(|(i, _)| *i);
+    let skipped = keys.len() - done.len();
+    (done, skipped)
 }
