@@ -46,24 +46,44 @@ fn dam_break(n: usize) -> Vec<Vec3> {
     points
 }
 
+/// CPU time of this process (user + system), s, from /proc (Linux; USER_HZ = 100): the machine
+/// may be shared, so wall time alone can mislead.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map(|(_, rest)| rest.split_whitespace().collect())
+        .unwrap_or_default();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // After the command name: state is field 0, utime field 11, stime field 12.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn time_case(name: &str, particles: &[Vec3], cell: f64, label: &str) {
     let params = ReconstructionParameters {
         cell_size: cell,
         ..ReconstructionParameters::new(S, H)
     };
     let mut best = f64::INFINITY;
+    let mut best_cpu = f64::INFINITY;
     let mut stats = None;
     let repeats = if particles.len() > 500_000 { 2 } else { 3 };
     for _ in 0..repeats {
-        let start = Instant::now();
+        let (start, cpu) = (Instant::now(), cpu_seconds());
         let (mesh, s) = reconstruct_surface(particles, &params, None).expect("reconstruction");
         best = best.min(start.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu_seconds() - cpu);
         assert!(!mesh.is_empty());
         stats = Some(s);
     }
     let stats = stats.unwrap();
     println!(
-        "{name:<22} {:>9} particles  cube {label:<13} {best:>7.3} s  {:>9} vertices {:>9} triangles  {:>6} bricks",
+        "{name:<22} {:>9} particles  cube {label:<13} {best:>7.3} s wall {best_cpu:>7.2} s cpu  {:>9} vertices {:>9} triangles  {:>6} bricks",
         particles.len(),
         stats.vertices,
         stats.triangles,

@@ -246,18 +246,9 @@ pub fn reconstruct_surface(
 
     let grid = make_grid(positions, params)?;
     let grid_positions: Vec<[f64; 3]> = positions.par_iter().map(|p| grid.to_grid(p)).collect();
-    let (keys, ranges, members) = bin_particles(&grid, &grid_positions);
+    let bins = Bins::new(&grid, &grid_positions);
     let scale = FieldScale::new(params.particle_volume(), params.support_radius, grid.cell);
-    let (bricks, skipped) = evaluate_bricks(
-        &grid,
-        &keys,
-        &ranges,
-        &members,
-        &grid_positions,
-        params,
-        iso,
-        scale,
-    );
+    let (bricks, skipped) = evaluate_bricks(&grid, &bins, &grid_positions, params, iso, scale);
     stats.bricks = bricks.len();
     stats.interior_bricks = skipped;
     stats.grid_vertices = bricks.len() * (grid.brick as usize + 3).pow(3);
@@ -299,7 +290,8 @@ pub fn reconstruct_surface(
 
 /// The grid: origin a multiple of the cell size, far enough below the particles that no
 /// particle's support reaches brick coordinate 0's ghost layer; brick size the smallest power of
-/// two of at least four supports (so that the halo of a brick stays a modest share of it).
+/// two of at least `h + 2` cells (so a particle reaches only its own brick and the 26 around it),
+/// at least 16 (so the ghost layer and the shared faces stay a modest share of the work).
 fn make_grid(
     positions: &[Vec3],
     params: &ReconstructionParameters,
@@ -316,7 +308,7 @@ fn make_grid(
         );
     let cell = params.cell_size;
     let support = params.support_radius / cell;
-    let brick = ((4.0 * support).ceil() as u64)
+    let brick = (support.ceil() as u64 + 2)
         .next_power_of_two()
         .clamp(16, 64) as i64;
     let pad = support.ceil() as i64 + 2 + brick;
@@ -342,36 +334,98 @@ fn make_grid(
     })
 }
 
-/// Bricks reached by some particle (ascending key), each with its particles (ascending index).
-#[allow(clippy::type_complexity)]
-fn bin_particles(
-    grid: &Grid,
-    grid_positions: &[[f64; 3]],
-) -> (Vec<u64>, Vec<(u32, u32)>, Vec<u32>) {
-    let mut pairs: Vec<(u64, u32)> = grid_positions
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(i, g)| {
-            let [(x0, x1), (y0, y1), (z0, z1)] = [0, 1, 2].map(|k| grid.brick_range(g[k]));
-            (z0..=z1).flat_map(move |z| {
-                (y0..=y1)
-                    .flat_map(move |y| (x0..=x1).map(move |x| (brick_key([x, y, z]), i as u32)))
+/// Particles binned by the brick they lie in ("home" brick), and the bricks their support
+/// reaches. Since a brick is at least `h + 2` cells wide, a particle only reaches its home brick
+/// and the 26 around it.
+struct Bins {
+    home_keys: Vec<u64>,
+    home_ranges: Vec<(u32, u32)>,
+    /// Particle indices ordered by (home brick key, index): a global order that every brick
+    /// gathering from its 27 home bricks in ascending key order respects, which is what makes
+    /// shared vertices bit-identical.
+    home_members: Vec<u32>,
+    /// Keys of the bricks some particle's home brick may reach (ascending).
+    active: Vec<u64>,
+}
+
+impl Bins {
+    fn new(grid: &Grid, grid_positions: &[[f64; 3]]) -> Self {
+        let brick = grid.brick as f64;
+        let home = |g: &[f64; 3]| brick_key(g.map(|x| (x / brick).floor() as i64));
+        let mut pairs: Vec<(u64, u32)> = grid_positions
+            .par_iter()
+            .enumerate()
+            .map(|(i, g)| (home(g), i as u32))
+            .collect();
+        pairs.par_sort_unstable();
+        let mut home_keys = Vec::new();
+        let mut home_ranges = Vec::new();
+        let mut start = 0usize;
+        for i in 1..=pairs.len() {
+            if i == pairs.len() || pairs[i].0 != pairs[start].0 {
+                home_keys.push(pairs[start].0);
+                home_ranges.push((start as u32, i as u32));
+                start = i;
+            }
+        }
+        let home_members: Vec<u32> = pairs.into_iter().map(|(_, i)| i).collect();
+        let mut active: Vec<u64> = home_ranges
+            .par_iter()
+            .flat_map_iter(|&(a, b)| {
+                let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+                for &p in &home_members[a as usize..b as usize] {
+                    let g = grid_positions[p as usize];
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(g[k]);
+                        hi[k] = hi[k].max(g[k]);
+                    }
+                }
+                let r = [0, 1, 2].map(|k| (grid.brick_range(lo[k]).0, grid.brick_range(hi[k]).1));
+                (r[2].0..=r[2].1).flat_map(move |z| {
+                    (r[1].0..=r[1].1)
+                        .flat_map(move |y| (r[0].0..=r[0].1).map(move |x| brick_key([x, y, z])))
+                })
             })
-        })
-        .collect();
-    pairs.par_sort_unstable();
-    let mut keys = Vec::new();
-    let mut ranges = Vec::new();
-    let mut start = 0usize;
-    for i in 1..=pairs.len() {
-        if i == pairs.len() || pairs[i].0 != pairs[start].0 {
-            keys.push(pairs[start].0);
-            ranges.push((start as u32, i as u32));
-            start = i;
+            .collect();
+        active.par_sort_unstable();
+        active.dedup();
+        Bins {
+            home_keys,
+            home_ranges,
+            home_members,
+            active,
         }
     }
-    let members = pairs.into_iter().map(|(_, i)| i).collect();
-    (keys, ranges, members)
+
+    /// The particles whose support reaches brick `b`, in the global (home key, index) order.
+    fn gather(&self, grid: &Grid, b: [i64; 3], grid_positions: &[[f64; 3]], out: &mut Vec<u32>) {
+        out.clear();
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let n = [b[0] + dx, b[1] + dy, b[2] + dz];
+                    if n.iter().any(|&c| c < 0) {
+                        continue;
+                    }
+                    let Ok(h) = self.home_keys.binary_search(&brick_key(n)) else {
+                        continue;
+                    };
+                    let (lo, hi) = self.home_ranges[h];
+                    out.extend(
+                        self.home_members[lo as usize..hi as usize]
+                            .iter()
+                            .filter(|&&p| {
+                                let g = grid_positions[p as usize];
+                                (0..3).all(|k| {
+                                    let (first, last) = grid.brick_range(g[k]);
+                                    first <= b[k] && b[k] <= last
+                                })
+                            }),
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// Classifies bricks and runs marching cubes on those the surface may cross; returns them (with
@@ -387,9 +441,7 @@ fn bin_particles(
 #[allow(clippy::too_many_arguments)]
 fn evaluate_bricks(
     grid: &Grid,
-    keys: &[u64],
-    ranges: &[(u32, u32)],
-    members: &[u32],
+    bins: &Bins,
     grid_positions: &[[f64; 3]],
     params: &ReconstructionParameters,
     iso: f64,
@@ -407,26 +459,51 @@ fn evaluate_bricks(
         let cells_per_spacing = (params.particle_spacing / grid.cell).floor().max(1.0) as u64;
         (1u64 << (63 - cells_per_spacing.leading_zeros())).min(grid.brick as u64) as i64
     };
-    let members_of = |i: usize| &members[ranges[i].0 as usize..ranges[i].1 as usize];
-    let mut evaluate: Vec<bool> = (0..keys.len())
+    let keys = &bins.active;
+    // Surface: evaluate; Interior: skipped unless a neighbour needs it; Empty: no particle
+    // reaches it (field 0, outside): never evaluated.
+    #[derive(Copy, Clone, PartialEq)]
+    enum Class {
+        Surface,
+        Interior,
+        Empty,
+    }
+    let mut class: Vec<Class> = (0..keys.len())
         .into_par_iter()
         .map_init(
-            || CoarseField::new(grid.brick, stride),
-            |coarse, i| {
-                coarse.min_over_brick(grid, brick_coords(keys[i]), members_of(i), grid_positions)
-                    <= threshold
+            || (CoarseField::new(grid.brick, stride), Vec::new()),
+            |(coarse, members), i| {
+                let b = brick_coords(keys[i]);
+                bins.gather(grid, b, grid_positions, members);
+                if members.is_empty() {
+                    Class::Empty
+                } else if coarse.min_over_brick(grid, b, members, grid_positions) > threshold {
+                    Class::Interior
+                } else {
+                    Class::Surface
+                }
             },
         )
         .collect();
-    let mut pending: Vec<usize> = (0..keys.len()).filter(|&i| evaluate[i]).collect();
+    let mut pending: Vec<usize> = (0..keys.len())
+        .filter(|&i| class[i] == Class::Surface)
+        .collect();
     let mut done: Vec<(usize, BrickMesh)> = Vec::with_capacity(pending.len());
     while !pending.is_empty() {
         let round: Vec<(usize, BrickMesh, [bool; 6])> = pending
             .par_iter()
             .map_init(
-                || (BrickField::new(grid.brick), EdgeSlots::new(grid.brick)),
-                |(field, slots), &i| {
-                    field.splat(grid, brick_coords(keys[i]), members_of(i), grid_positions);
+                || {
+                    (
+                        BrickField::new(grid.brick),
+                        EdgeSlots::new(grid.brick),
+                        Vec::new(),
+                    )
+                },
+                |(field, slots, members), &i| {
+                    let b = brick_coords(keys[i]);
+                    bins.gather(grid, b, grid_positions, members);
+                    field.splat(grid, b, members, grid_positions);
                     let mut out = BrickMesh::default();
                     extract::extract_brick(grid, field, iso_raw, slots, &mut out);
                     (i, out, extract::faces_with_outside(grid, field, iso_raw))
@@ -443,8 +520,8 @@ fn evaluate_bricks(
                     continue;
                 }
                 if let Ok(j) = keys.binary_search(&brick_key(n)) {
-                    if !evaluate[j] {
-                        evaluate[j] = true;
+                    if class[j] == Class::Interior {
+                        class[j] = Class::Surface;
                         next.push(j);
                     }
                 }
@@ -455,6 +532,6 @@ fn evaluate_bricks(
         pending = next;
     }
     done.sort_unstable_by_key(|(i, _)| *i);
-    let skipped = keys.len() - done.len();
+    let skipped = class.iter().filter(|&&c| c == Class::Interior).count();
     (done, skipped)
 }
