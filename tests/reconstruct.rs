@@ -432,3 +432,99 @@ fn cavity_inside_a_large_block_is_found_and_interior_is_skipped() {
     }
     assert!(cavity_vertices > 100);
 }
+
+#[test]
+fn smoothing_keeps_the_sphere_and_fitted_vertices_on_the_walls() {
+    let radius = 1.0;
+    let particles = lattice(radius + SPACING, Vec3::zeros(), |p| p.norm() < radius);
+    let rms = |mesh: &SurfaceMesh| {
+        let sum: f64 = (0..mesh.positions.len())
+            .map(|v| (position(mesh, v as u32).norm() - radius).powi(2))
+            .sum();
+        (sum / mesh.positions.len() as f64).sqrt()
+    };
+    let plain = ReconstructionParameters::new(SPACING, SUPPORT);
+    let smooth = ReconstructionParameters {
+        smoothing_iterations: 5,
+        ..plain.clone()
+    };
+    let (raw, _) = reconstruct_surface(&particles, &plain, None).unwrap();
+    let (smoothed, _) = reconstruct_surface(&particles, &smooth, None).unwrap();
+    eprintln!(
+        "sphere rms radial error: raw {:.5} m, Taubin x5 {:.5} m",
+        rms(&raw),
+        rms(&smoothed)
+    );
+    // Taubin is a low-pass filter: the lattice staircase (the error's high frequencies) is damped,
+    // and its lambda/mu pair does not shrink the sphere, so the error can only go down.
+    assert!(rms(&smoothed) < rms(&raw));
+    assert_eq!(closed_manifold_euler(&smoothed), Ok(2));
+
+    let model = BoxInterior {
+        lo: Vec3::zeros(),
+        hi: Vec3::new(1.0, 1.0, 2.0),
+    };
+    let block = lattice(1.2, Vec3::zeros(), |p| {
+        p.x > 0.0 && p.x < 1.0 && p.y > 0.0 && p.y < 1.0 && p.z > 0.0 && p.z < 0.5
+    });
+    let (fitted, _) = reconstruct_surface(&block, &plain, Some(&model)).unwrap();
+    let (both, _) = reconstruct_surface(&block, &smooth, Some(&model)).unwrap();
+    let on_walls = |mesh: &SurfaceMesh| {
+        (0..mesh.positions.len())
+            .filter(|&v| model.query(&position(mesh, v as u32)).unwrap().distance < 1e-5)
+            .count()
+    };
+    for v in 0..both.positions.len() {
+        assert!(
+            model
+                .query(&position(&both, v as u32))
+                .unwrap()
+                .signed_distance
+                > -1e-5
+        );
+    }
+    // Fitted vertices are projected back after every step: as many stay on the walls (up to the
+    // few that merge when several land on one point).
+    assert!(
+        on_walls(&both) as f64 > 0.95 * on_walls(&fitted) as f64,
+        "{} vs {}",
+        on_walls(&both),
+        on_walls(&fitted)
+    );
+}
+
+#[test]
+fn bad_parameters_and_positions_are_refused_with_the_field_named() {
+    let too_small = ReconstructionParameters::new(SPACING, SPACING);
+    let e = reconstruct_surface(&[], &too_small, None)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "support_radius = 0.1: expected more than particle_spacing (2 x spacing is typical)"
+    );
+    let params = ReconstructionParameters {
+        cell_size: -1.0,
+        ..ReconstructionParameters::new(SPACING, SUPPORT)
+    };
+    let e = reconstruct_surface(&[], &params, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("cell_size = -1: expected"), "{e}");
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let e = reconstruct_surface(
+        &[Vec3::zeros(), Vec3::new(f64::NAN, 0.0, 0.0)],
+        &params,
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(e, "particle 1: position (NaN, 0, 0) is not finite");
+    let e = reconstruct_surface(&[Vec3::zeros(), Vec3::new(1e9, 0.0, 0.0)], &params, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("the particles span 1000000000 m along x"),
+        "{e}"
+    );
+}

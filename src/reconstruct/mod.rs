@@ -174,6 +174,8 @@ pub enum ReconstructError {
         y: f64,
         z: f64,
     },
+    #[error("{count} particles: at most {} can be reconstructed at once", u32::MAX)]
+    TooManyParticles { count: usize },
     #[error(
         "the particles span {extent} m along {axis}, more than {max_cells} cells of {cell_size} m: \
          use a larger cell size or remove stray particles"
@@ -240,6 +242,11 @@ pub fn reconstruct_surface(
             z: p.z,
         });
     }
+    if positions.len() > u32::MAX as usize {
+        return Err(ReconstructError::TooManyParticles {
+            count: positions.len(),
+        });
+    }
     if positions.is_empty() {
         return Ok((SurfaceMesh::default(), stats));
     }
@@ -266,7 +273,18 @@ pub fn reconstruct_surface(
     for p in &mut mesh.positions {
         *p = p.map(|x| x as f32 as f64);
     }
-    let cleanup = weld::clean_after_fitting(&mut mesh, &mut fitted);
+    // Distinct marching-cubes vertices are at least sqrt(2) CORNER_CLEARANCE cells apart (they
+    // lie on distinct edges, away from corners); rounding to f32 moves each by at most
+    // sqrt(3) |x|max 2^-24. Only fitting, smoothing or huge coordinates can make them coincide.
+    let largest = mesh
+        .positions
+        .par_iter()
+        .map(|p| p.amax())
+        .reduce(|| 0.0, f64::max);
+    let rounding_may_merge = 2.0 * 3f64.sqrt() * largest * 2f64.powi(-24)
+        >= 2f64.sqrt() * extract::CORNER_CLEARANCE * grid.cell;
+    let merge = obstacle.is_some() || params.smoothing_iterations > 0 || rounding_may_merge;
+    let cleanup = weld::clean(&mut mesh, &mut fitted, merge);
     stats.merged_vertices = cleanup.merged_vertices;
     stats.dropped_triangles = cleanup.dropped_triangles;
 

@@ -6,7 +6,7 @@
 //! never on the thread count or on which brick finished first.
 //!
 //! After surface fitting (Eq 21) several vertices can land on the same point of the model (all
-//! vertices of a strip that projects onto one line of a wall): [`clean_after_fitting`] merges
+//! vertices of a strip that projects onto one line of a wall): [`clean`] merges
 //! vertices at bit-identical positions, drops triangles that became degenerate (repeated vertex
 //! or zero area) and unused vertices. It does not repair anything else.
 
@@ -102,22 +102,23 @@ pub fn fill_missing_normals(mesh: &mut WorkMesh) {
     }
 }
 
-/// What [`clean_after_fitting`] removed.
+/// What [`clean`] removed.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub struct Cleanup {
     pub merged_vertices: usize,
     pub dropped_triangles: usize,
 }
 
-/// Merges vertices at identical positions, drops degenerate triangles and unused vertices.
-/// `keep` flags (e.g. "fitted") follow their vertices.
-pub fn clean_after_fitting(mesh: &mut WorkMesh, flags: &mut Vec<bool>) -> Cleanup {
-    let n = mesh.positions.len();
+/// Merges vertices at identical positions (when `merge`: the caller knows whether any can
+/// coincide), drops degenerate triangles and unused vertices. `flags` (e.g. "fitted") follow
+/// their vertices.
+pub fn clean(mesh: &mut WorkMesh, flags: &mut Vec<bool>, merge: bool) -> Cleanup {
+    let n = if merge { mesh.positions.len() } else { 0 };
     // Representative of each vertex: the lowest index at the same position.
     let mut order: Vec<u32> = (0..n as u32).collect();
     let bits = |v: u32| mesh.positions[v as usize].map(|x| x.to_bits());
     order.par_sort_unstable_by_key(|&v| (bits(v).x, bits(v).y, bits(v).z, v));
-    let mut representative: Vec<u32> = (0..n as u32).collect();
+    let mut representative: Vec<u32> = (0..mesh.positions.len() as u32).collect();
     let mut merged = 0;
     for pair in order.windows(2) {
         if bits(pair[0]) == bits(pair[1]) {
@@ -140,7 +141,9 @@ pub fn clean_after_fitting(mesh: &mut WorkMesh, flags: &mut Vec<bool>) -> Cleanu
         })
         .collect();
     let dropped = before - mesh.triangles.len();
-    compact(mesh, flags);
+    if merged + dropped > 0 {
+        compact(mesh, flags);
+    }
     Cleanup {
         merged_vertices: merged,
         dropped_triangles: dropped,
@@ -198,7 +201,7 @@ mod tests {
             triangles: vec![[0, 1, 2], [1, 2, 3], [3, 2, 0]],
         };
         let mut flags = vec![false, true, false, true, true];
-        let cleanup = clean_after_fitting(&mut mesh, &mut flags);
+        let cleanup = clean(&mut mesh, &mut flags, true);
         assert_eq!(
             cleanup,
             Cleanup {
