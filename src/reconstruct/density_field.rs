@@ -8,10 +8,10 @@
 //! splatted onto the vertices of that brick within `h` of it.
 //!
 //! Determinism and seamlessness: a vertex on a face between two bricks is evaluated by both. The
-//! two values are bit-identical because (a) each brick's particle list is in global particle
-//! order, (b) every difference is taken in global grid coordinates (`I − g_j`, `I` an integer
-//! vertex index, `g_j` the particle's grid coordinate computed once), (c) the clipping ranges are
-//! computed in global coordinates before being cut to the brick. Neighbouring cubes therefore see
+//! two values are bit-identical because (a) each brick's particle list follows one global order
+//! (home brick, then index), (b) every difference is taken in global grid coordinates (`I − g_j`,
+//! `I` an integer vertex index, `g_j` the particle's grid coordinate computed once), (c) the
+//! clipping ranges are computed in global coordinates before being cut to the brick. Neighbouring cubes therefore see
 //! the same corner signs, which keeps the surface closed across bricks.
 //!
 //! Units: the field is accumulated *unscaled*, as `Σ (h_g² − r_g²)³` in grid units (`r_g = r /

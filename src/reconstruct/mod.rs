@@ -2,9 +2,12 @@
 //! fitted onto the model and optionally smoothed (METHOD.md section 4).
 //!
 //! Pipeline of [`reconstruct_surface`]:
-//! 1. [`density_field`]: particles are binned into bricks of grid cells (only bricks their support
-//!    reaches exist); each brick's vertices get the colour field `c(x) = Σ_j m/ρ0 W(x − x_j, h)`
-//!    (poly6, Eq 12 with `ρ_j = ρ0`: ≈ 1 inside the fluid, 0 outside).
+//! 1. [`density_field`]: particles are binned by the brick (16³ or more grid cells) they lie in;
+//!    only bricks their support reaches exist. Each is classified on a coarse sample (one point
+//!    per particle spacing): deep-interior bricks are skipped (see `evaluate_bricks` for why the
+//!    mesh stays closed); the others get the colour field `c(x) = Σ_j m/ρ0 W(x − x_j, h)` at
+//!    every vertex (poly6, Eq 12 with `ρ_j = ρ0`: ≈ 1 inside the fluid, 0 outside). Cost grows
+//!    with the fluid's surface, not with the domain or the fluid's volume.
 //! 2. [`extract`]: marching cubes per brick, one vertex per crossed grid edge, outward normals
 //!    `−∇c`; bricks run in parallel.
 //! 3. [`weld`]: bricks merged by global edge key (deterministic numbering).
