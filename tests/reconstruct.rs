@@ -157,6 +157,25 @@ fn sphere_is_round_closed_and_has_the_right_volume() {
     // Triangles are never degenerate (crossings stay 1e-3 cells from grid corners).
     assert!(min_triangle_area(&mesh) > 0.0);
     assert_eq!(stats.merged_vertices + stats.dropped_triangles, 0);
+    // Orientation: the winding (outward by the positive volume above) agrees with the vertex
+    // normals (-grad c) on every triangle, and the normals point away from the centre.
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|v| position(&mesh, v));
+        let face = (b - a).cross(&(c - a));
+        let normals = t.iter().fold(Vec3::zeros(), |s, &v| {
+            let n = mesh.normals[v as usize];
+            s + Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64)
+        });
+        assert!(
+            face.dot(&normals) > 0.0,
+            "triangle {t:?} wound against its normals"
+        );
+        assert!(normals.dot(&(a - centre)) > 0.0);
+    }
+    for n in &mesh.normals {
+        let length = Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64).norm();
+        assert!((length - 1.0).abs() < 1e-6, "normal of length {length}");
+    }
     assert_eq!(closed_manifold_euler(&mesh), Ok(2));
 }
 

@@ -191,6 +191,69 @@ mod tests {
         }
     }
 
+    /// Directed boundary edges of a case's triangles (those whose reverse is not in the cube):
+    /// the iso-line segments it draws on its faces.
+    fn face_segments(case: usize) -> std::collections::HashSet<(usize, usize)> {
+        let directed: std::collections::HashSet<(usize, usize)> = CASES[case]
+            .as_slice()
+            .iter()
+            .flat_map(|t| (0..3).map(move |k| (t[k] as usize, t[(k + 1) % 3] as usize)))
+            .collect();
+        directed
+            .iter()
+            .copied()
+            .filter(|&(a, b)| !directed.contains(&(b, a)))
+            .collect()
+    }
+
+    #[test]
+    fn neighbouring_cubes_draw_the_same_segments_on_their_shared_face() {
+        // Exhaustive: for each case of cube A, each axis, and each of the 16 cases of its +axis
+        // neighbour B that agree on the shared corners, A's segments on the shared face are B's
+        // segments on it, reversed (so the two cubes' triangles meet edge to edge, oppositely
+        // oriented: closed and manifold across the face).
+        let edge_of = |a: usize, b: usize| edge_between(a, b);
+        for axis in 0..3 {
+            let bit = 1 << axis;
+            let on_face = |e: usize, side: usize| {
+                let (a, b) = EDGES[e];
+                (a & bit != 0) == (side == 1) && (b & bit != 0) == (side == 1)
+            };
+            // A's edge on its +axis face -> the same edge seen from B (its -axis face).
+            let to_b = |e: usize| {
+                let (a, b) = EDGES[e];
+                edge_of(a ^ bit, b ^ bit)
+            };
+            for case_a in 0..256usize {
+                let shared: Vec<usize> = (0..8).filter(|c| c & bit != 0).collect();
+                let free: Vec<usize> = (0..8).filter(|c| c & bit != 0).collect();
+                for extra in 0..16usize {
+                    let mut case_b = 0usize;
+                    for &c in &shared {
+                        if case_a & (1 << c) != 0 {
+                            case_b |= 1 << (c ^ bit);
+                        }
+                    }
+                    for (k, &c) in free.iter().enumerate() {
+                        if extra & (1 << k) != 0 {
+                            case_b |= 1 << c;
+                        }
+                    }
+                    let from_a: std::collections::HashSet<(usize, usize)> = face_segments(case_a)
+                        .into_iter()
+                        .filter(|&(x, y)| on_face(x, 1) && on_face(y, 1))
+                        .map(|(x, y)| (to_b(y), to_b(x)))
+                        .collect();
+                    let from_b: std::collections::HashSet<(usize, usize)> = face_segments(case_b)
+                        .into_iter()
+                        .filter(|&(x, y)| on_face(x, 0) && on_face(y, 0))
+                        .collect();
+                    assert_eq!(from_a, from_b, "axis {axis}, cases {case_a} / {case_b}");
+                }
+            }
+        }
+    }
+
     fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
     }
