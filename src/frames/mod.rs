@@ -45,6 +45,9 @@ pub mod metadata_keys {
     pub const TOOLKIT_VERSION: &str = "floodsph.version";
     /// [`super::FORMAT_VERSION`].
     pub const FORMAT_VERSION: &str = "floodsph.format_version";
+    /// blake3 of the model mesh the run collided with (`TriMesh::hash`), hex; absent without
+    /// a model.
+    pub const MODEL_MESH_HASH: &str = "floodsph.model_mesh_hash";
 }
 
 /// `OUT/frame_000042.parquet`.
@@ -103,6 +106,7 @@ pub struct FrameMetadata {
     pub scene_json: Option<String>,
     pub scene_hash: Option<String>,
     pub units: Option<String>,
+    pub model_mesh_hash: Option<String>,
 }
 
 impl FrameMetadata {

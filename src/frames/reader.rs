@@ -197,6 +197,7 @@ fn read_metadata(pairs: Option<&Vec<parquet::file::metadata::KeyValue>>) -> Fram
         scene_json: get(metadata_keys::SCENE),
         scene_hash: get(metadata_keys::SCENE_HASH),
         units: get(metadata_keys::UNITS),
+        model_mesh_hash: get(metadata_keys::MODEL_MESH_HASH),
     }
 }
 

@@ -37,6 +37,8 @@ const ZSTD_LEVEL: i32 = 3;
 pub struct FrameWriter {
     dir: PathBuf,
     columns: Vec<Column>,
+    fields: Vec<Field>,
+    metadata: Vec<KeyValue>,
     schema: SchemaRef,
     properties: WriterProperties,
     /// Reused: the row order (particles sorted by id).
@@ -111,39 +113,26 @@ impl FrameWriter {
                 serde_json::Value::Object(units).to_string(),
             ),
         ];
-        // Both in the file's key-value metadata (what Parquet readers see) and in the Arrow
-        // schema's (what pyarrow shows as `read_schema(f).metadata`, from the `ARROW:schema`
-        // entry); arrow keeps the latter sorted, so the bytes stay deterministic.
-        let schema_metadata: std::collections::HashMap<String, String> = metadata
-            .iter()
-            .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
-            .collect();
-        let schema = Arc::new(Schema::new_with_metadata(fields, schema_metadata));
-        let mut properties = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(ZSTD_LEVEL).expect("a valid zstd level"),
-            ))
-            .set_key_value_metadata(Some(metadata));
-        for &column in &columns {
-            let path = ColumnPath::from(column.name());
-            properties = match data_type(column) {
-                DataType::Float32 => properties
-                    .set_column_dictionary_enabled(path.clone(), false)
-                    .set_column_encoding(path, Encoding::BYTE_STREAM_SPLIT),
-                _ if column == Column::Id => properties
-                    .set_column_dictionary_enabled(path.clone(), false)
-                    .set_column_encoding(path, Encoding::DELTA_BINARY_PACKED),
-                _ => properties,
-            };
-        }
+        let (schema, properties) = encoding(&columns, &fields, &metadata);
         Ok(FrameWriter {
             dir: dir.to_path_buf(),
             columns,
+            fields,
+            metadata,
             schema,
-            properties: properties.build(),
+            properties,
             order: Vec::new(),
             bytes_written: 0,
         })
+    }
+
+    /// Records the hash of the model mesh the run collides with ([`crate::mesh::TriMesh::hash`],
+    /// hex) in every later frame's metadata, so that `reconstruct` can refuse a grid built from
+    /// another mesh.
+    pub fn set_model_mesh_hash(&mut self, hex: String) {
+        self.metadata
+            .push(KeyValue::new(metadata_keys::MODEL_MESH_HASH.into(), hex));
+        (self.schema, self.properties) = encoding(&self.columns, &self.fields, &self.metadata);
     }
 
     /// The output directory.
@@ -236,4 +225,38 @@ pub(crate) fn data_type(column: Column) -> DataType {
         Column::Time => DataType::Float64,
         _ => DataType::Float32,
     }
+}
+
+/// The Arrow schema and Parquet properties of frame files with `columns` and `metadata`.
+fn encoding(
+    columns: &[Column],
+    fields: &[Field],
+    metadata: &[KeyValue],
+) -> (SchemaRef, WriterProperties) {
+    // Both in the file's key-value metadata (what Parquet readers see) and in the Arrow
+    // schema's (what pyarrow shows as `read_schema(f).metadata`, from the `ARROW:schema`
+    // entry); arrow keeps the latter sorted, so the bytes stay deterministic.
+    let schema_metadata: std::collections::HashMap<String, String> = metadata
+        .iter()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    let schema = Arc::new(Schema::new_with_metadata(fields.to_vec(), schema_metadata));
+    let mut properties = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(ZSTD_LEVEL).expect("a valid zstd level"),
+        ))
+        .set_key_value_metadata(Some(metadata.to_vec()));
+    for &column in columns {
+        let path = ColumnPath::from(column.name());
+        properties = match data_type(column) {
+            DataType::Float32 => properties
+                .set_column_dictionary_enabled(path.clone(), false)
+                .set_column_encoding(path, Encoding::BYTE_STREAM_SPLIT),
+            _ if column == Column::Id => properties
+                .set_column_dictionary_enabled(path.clone(), false)
+                .set_column_encoding(path, Encoding::DELTA_BINARY_PACKED),
+            _ => properties,
+        };
+    }
+    (schema, properties.build())
 }

@@ -206,6 +206,10 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         };
         (particles, clock, writer)
     };
+    if let Some(obstacle) = &obstacle {
+        let hash = blake3::Hash::from_bytes(obstacle.grid.mesh_hash());
+        writer.set_model_mesh_hash(hash.to_hex().to_string());
+    }
     let particles_initial = particles.len();
     let first = solver
         .initialise(&mut particles)
