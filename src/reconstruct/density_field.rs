@@ -359,6 +359,54 @@ mod tests {
     }
 
     #[test]
+    fn brick_field_matches_direct_kernel_sums() {
+        // Random particles around brick (1, 1, 1); the brick's values (scaled) against the
+        // poly6 sum computed directly in metres: equal to f32 precision (1e-6 relative).
+        let grid = Grid {
+            origin: Vec3::new(-0.3, 0.2, 0.1),
+            cell: 0.05,
+            support: 4.0,
+            brick: 16,
+        };
+        let h = grid.support * grid.cell;
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // About 40 particles per support ball, over cells 10..40 (the brick spans 15..=34).
+        let positions: Vec<Vec3> = (0..4000)
+            .map(|_| {
+                grid.origin
+                    + (Vec3::repeat(10.0) + Vec3::new(next(), next(), next()) * 30.0) * grid.cell
+            })
+            .collect();
+        let grid_positions: Vec<[f64; 3]> = positions.iter().map(|p| grid.to_grid(p)).collect();
+        let members: Vec<u32> = (0..positions.len() as u32).collect();
+        let mut field = BrickField::new(grid.brick);
+        field.splat(&grid, [1, 1, 1], &members, &grid_positions);
+        let volume = 1e-3;
+        let scale = FieldScale::new(volume, h, grid.cell).factor;
+        let w = |r2: f64| 315.0 / (64.0 * PI * h.powi(9)) * (h * h - r2).max(0.0).powi(3);
+        for (i, j, k) in [(0, 0, 0), (1, 2, 3), (9, 17, 4), (18, 18, 18), (5, 11, 13)] {
+            let global = [i, j, k].map(|x| x as i64 + field.first[0]);
+            let x = grid.origin
+                + Vec3::new(global[0] as f64, global[1] as f64, global[2] as f64) * grid.cell;
+            let direct: f64 = positions
+                .iter()
+                .map(|p| volume * w((x - p).norm_squared()))
+                .sum();
+            let ours = field.at([i, j, k]) * scale;
+            assert!(
+                (ours - direct).abs() <= 1e-6 * direct.max(1e-3),
+                "({i},{j},{k}): {ours} vs {direct}"
+            );
+        }
+    }
+
+    #[test]
     fn brick_keys_round_trip() {
         for b in [[0, 0, 0], [1, 2, 3], [65_535, 3, 65_535]] {
             assert_eq!(brick_coords(brick_key(b)), b);
