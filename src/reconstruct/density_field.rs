@@ -251,14 +251,15 @@ impl CoarseField {
         }
     }
 
-    /// The smallest sampled value over brick `b`'s closed box (its own vertices `bB ..= bB + B`).
-    pub fn min_over_brick(
+    /// The smallest and largest sampled values over brick `b`'s closed box (its own vertices
+    /// `bB ..= bB + B`).
+    pub fn range_over_brick(
         &mut self,
         grid: &Grid,
         b: [i64; 3],
         members: &[u32],
         grid_positions: &[[f64; 3]],
-    ) -> f32 {
+    ) -> (f32, f32) {
         self.values.fill(0.0);
         let base = b.map(|x| x * grid.brick);
         let (k, side) = (self.stride, self.side as i64);
@@ -295,7 +296,11 @@ impl CoarseField {
                 }
             }
         }
-        self.values.iter().copied().fold(f32::INFINITY, f32::min)
+        self.values
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            })
     }
 }
 

@@ -159,14 +159,23 @@ fn gradient(field: &BrickField, v: [usize; 3]) -> Vec3 {
     g
 }
 
-/// For each face of the brick's own box (−x, +x, −y, +y, −z, +z), whether a vertex on it is
-/// outside (field at or below `iso`): the surface may continue into the neighbour across it.
-pub fn faces_with_outside(grid: &Grid, field: &BrickField, iso: f64) -> [bool; 6] {
+/// What lies on one face of a brick's own box: whether some vertex is outside (field at or below
+/// `iso`) and whether some vertex is inside.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct FaceSigns {
+    pub outside: bool,
+    pub inside: bool,
+}
+
+/// The signs on each face of the brick's own box (−x, +x, −y, +y, −z, +z): a surface can only
+/// continue into the neighbour across a face that has both.
+pub fn face_signs(grid: &Grid, field: &BrickField, iso: f64) -> [FaceSigns; 6] {
     let b = grid.brick as usize;
-    let mut result = [false; 6];
+    let mut result = [FaceSigns::default(); 6];
     for axis in 0..3 {
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
         for (side, layer) in [(0usize, 1usize), (1, b + 1)] {
+            let signs = &mut result[2 * axis + side];
             'face: for i in 1..=b + 1 {
                 for j in 1..=b + 1 {
                     let mut local = [0usize; 3];
@@ -174,7 +183,11 @@ pub fn faces_with_outside(grid: &Grid, field: &BrickField, iso: f64) -> [bool; 6
                     local[u] = i;
                     local[v] = j;
                     if field.at(local) <= iso {
-                        result[2 * axis + side] = true;
+                        signs.outside = true;
+                    } else {
+                        signs.inside = true;
+                    }
+                    if signs.outside && signs.inside {
                         break 'face;
                     }
                 }

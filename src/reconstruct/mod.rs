@@ -205,8 +205,10 @@ pub struct ReconstructionStats {
     pub iso_level: f64,
     /// Bricks evaluated and the grid vertices they hold (the field's cost).
     pub bricks: usize,
-    /// Bricks skipped as deep interior (no surface can cross them).
+    /// Bricks skipped as deep interior or as the outer fringe of the particles' support (no
+    /// surface crosses them).
     pub interior_bricks: usize,
+    pub exterior_bricks: usize,
     pub grid_vertices: usize,
     pub vertices: usize,
     pub triangles: usize,
@@ -258,9 +260,11 @@ pub fn reconstruct_surface(
     let grid_positions: Vec<[f64; 3]> = positions.par_iter().map(|p| grid.to_grid(p)).collect();
     let bins = Bins::new(&grid, &grid_positions);
     let scale = FieldScale::new(params.particle_volume(), params.support_radius, grid.cell);
-    let (bricks, skipped) = evaluate_bricks(&grid, &bins, &grid_positions, params, iso, scale);
+    let (bricks, interior, exterior) =
+        evaluate_bricks(&grid, &bins, &grid_positions, params, iso, scale);
     stats.bricks = bricks.len();
-    stats.interior_bricks = skipped;
+    stats.interior_bricks = interior;
+    stats.exterior_bricks = exterior;
     stats.grid_vertices = bricks.len() * (grid.brick as usize + 3).pow(3);
     let bricks: Vec<BrickMesh> = bricks.into_iter().map(|(_, mesh)| mesh).collect();
     let mut mesh = weld::weld(&bricks);
@@ -450,15 +454,18 @@ impl Bins {
 }
 
 /// Classifies bricks and runs marching cubes on those the surface may cross; returns them (with
-/// their index in `keys`, ascending) and the number of bricks skipped.
+/// their index in `keys`, ascending) and the numbers of interior and exterior bricks skipped.
 ///
-/// Deep-interior skip: a brick whose field, sampled about every particle spacing, is everywhere
-/// above `iso + ½ (c_interior − iso)` (≈ 0.75 for `h = 2s`) is not evaluated. To keep the mesh
-/// closed whatever the classification, any skipped brick next to an evaluated brick with an
-/// outside vertex on their common face is evaluated too, until none is left: a cell face with a
-/// sign change always has an outside vertex on a brick face, so no surface edge is cut. What can
-/// be lost is only a closed bubble lying wholly inside a skipped brick, where no sample spaced a
-/// particle apart comes near the iso-level (a void of about one particle: not a surface).
+/// Skips: a brick whose field, sampled about every particle spacing, is everywhere above
+/// `iso + ½ (c_interior − iso)` (≈ 0.75 for `h = 2s`: deep interior) or everywhere below
+/// `iso / 2` (≈ 0.25: the fringe of the particles' support outside the fluid) is not evaluated.
+/// To keep the mesh closed whatever the classification, any skipped brick next to an evaluated
+/// brick whose common face has both an inside and an outside vertex is evaluated too, until none
+/// is left: a cell face with a sign change lies in a brick face and has both, so no surface edge
+/// is cut. What can be lost is only a closed component lying wholly inside one skipped brick,
+/// where no sample a particle spacing apart comes near the iso-level: a void or a droplet of
+/// about one particle (a single particle's peak, 0.196 for `h = 2s`, is below the iso-level
+/// anyway).
 #[allow(clippy::too_many_arguments)]
 fn evaluate_bricks(
     grid: &Grid,
@@ -467,26 +474,28 @@ fn evaluate_bricks(
     params: &ReconstructionParameters,
     iso: f64,
     scale: FieldScale,
-) -> (Vec<(usize, BrickMesh)>, usize) {
+) -> (Vec<(usize, BrickMesh)>, usize, usize) {
     let iso_raw = iso / scale.factor;
     let interior = density_field::lattice_interior_colour(
         params.particle_spacing,
         params.support_radius,
         params.particle_volume(),
     );
-    let threshold = ((iso + 0.5 * (interior - iso)) / scale.factor) as f32;
+    let inside_threshold = ((iso + 0.5 * (interior - iso)) / scale.factor) as f32;
+    let outside_threshold = (0.5 * iso / scale.factor) as f32;
     // Largest power-of-two stride (dividing the brick size) of at most one particle spacing.
     let stride = {
         let cells_per_spacing = (params.particle_spacing / grid.cell).floor().max(1.0) as u64;
         (1u64 << (63 - cells_per_spacing.leading_zeros())).min(grid.brick as u64) as i64
     };
     let keys = &bins.active;
-    // Surface: evaluate; Interior: skipped unless a neighbour needs it; Empty: no particle
-    // reaches it (field 0, outside): never evaluated.
+    // Surface: evaluate; Interior, Exterior: skipped unless a neighbour needs it; Empty: no
+    // particle reaches it (field 0, outside): never evaluated.
     #[derive(Copy, Clone, PartialEq)]
     enum Class {
         Surface,
         Interior,
+        Exterior,
         Empty,
     }
     let mut class: Vec<Class> = (0..keys.len())
@@ -498,10 +507,15 @@ fn evaluate_bricks(
                 bins.gather(grid, b, grid_positions, members);
                 if members.is_empty() {
                     Class::Empty
-                } else if coarse.min_over_brick(grid, b, members, grid_positions) > threshold {
-                    Class::Interior
                 } else {
-                    Class::Surface
+                    let (lo, hi) = coarse.range_over_brick(grid, b, members, grid_positions);
+                    if lo > inside_threshold {
+                        Class::Interior
+                    } else if hi < outside_threshold {
+                        Class::Exterior
+                    } else {
+                        Class::Surface
+                    }
                 }
             },
         )
@@ -511,7 +525,7 @@ fn evaluate_bricks(
         .collect();
     let mut done: Vec<(usize, BrickMesh)> = Vec::with_capacity(pending.len());
     while !pending.is_empty() {
-        let round: Vec<(usize, BrickMesh, [bool; 6])> = pending
+        let round: Vec<(usize, BrickMesh, [extract::FaceSigns; 6])> = pending
             .par_iter()
             .map_init(
                 || {
@@ -527,21 +541,21 @@ fn evaluate_bricks(
                     field.splat(grid, b, members, grid_positions);
                     let mut out = BrickMesh::default();
                     extract::extract_brick(grid, field, iso_raw, slots, &mut out);
-                    (i, out, extract::faces_with_outside(grid, field, iso_raw))
+                    (i, out, extract::face_signs(grid, field, iso_raw))
                 },
             )
             .collect();
         let mut next = Vec::new();
         for (i, mesh, faces) in round {
             let b = brick_coords(keys[i]);
-            for (face, &outside) in faces.iter().enumerate() {
+            for (face, signs) in faces.iter().enumerate() {
                 let mut n = b;
                 n[face / 2] += if face % 2 == 0 { -1 } else { 1 };
-                if !outside || n[face / 2] < 0 {
+                if !(signs.outside && signs.inside) || n[face / 2] < 0 {
                     continue;
                 }
                 if let Ok(j) = keys.binary_search(&brick_key(n)) {
-                    if class[j] == Class::Interior {
+                    if matches!(class[j], Class::Interior | Class::Exterior) {
                         class[j] = Class::Surface;
                         next.push(j);
                     }
@@ -553,6 +567,6 @@ fn evaluate_bricks(
         pending = next;
     }
     done.sort_unstable_by_key(|(i, _)| *i);
-    let skipped = class.iter().filter(|&&c| c == Class::Interior).count();
-    (done, skipped)
+    let count = |which: Class| class.iter().filter(|&&c| c == which).count();
+    (done, count(Class::Interior), count(Class::Exterior))
 }
