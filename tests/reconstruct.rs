@@ -547,3 +547,36 @@ fn bad_parameters_and_positions_are_refused_with_the_field_named() {
         "{e}"
     );
 }
+
+#[test]
+fn a_one_layer_sheet_and_a_small_droplet_are_kept_closed() {
+    // A single layer of particles (field 0.615 on the layer, above the iso-level) and, far from
+    // it, a droplet of 2 x 2 x 2 particles: the fringe skip must keep both, each closed.
+    let mut particles: Vec<Vec3> = (0..20)
+        .flat_map(|j| {
+            (0..20).map(move |i| Vec3::new(i as f64 + 0.5, j as f64 + 0.5, 0.5) * SPACING)
+        })
+        .collect();
+    let droplet = Vec3::new(5.0, 5.0, 5.0);
+    for k in 0..2 {
+        for j in 0..2 {
+            for i in 0..2 {
+                particles.push(droplet + Vec3::new(i as f64, j as f64, k as f64) * SPACING);
+            }
+        }
+    }
+    let params = ReconstructionParameters::new(SPACING, SUPPORT);
+    let (mesh, _) = reconstruct_surface(&particles, &params, None).unwrap();
+    assert_eq!(closed_manifold_euler(&mesh), Ok(4));
+    let near_droplet = (0..mesh.positions.len())
+        .filter(|&v| (position(&mesh, v as u32) - droplet).norm() < 1.0)
+        .count();
+    assert!(near_droplet > 10);
+    // The sheet's surface stays within a spacing of its layer (z = s/2).
+    for v in 0..mesh.positions.len() {
+        let p = position(&mesh, v as u32);
+        if (p - droplet).norm() > 1.0 {
+            assert!((p.z - 0.05).abs() < SPACING, "sheet vertex at z = {}", p.z);
+        }
+    }
+}
