@@ -34,6 +34,7 @@ pub mod extract;
 pub mod fitting;
 pub mod smoothing;
 pub mod weld;
+pub mod run;
 
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::{SurfaceField, Vec3};
