@@ -94,6 +94,7 @@ pub enum TriangleFeature {
 /// Voronoi-region walk (Ericson, *Real-Time Collision Detection*, 5.1.5): exact up to rounding,
 /// no square root, no division except for the final barycentric weights. Used both by the grid
 /// build and by queries, so both see the same rounded distances.
+#[inline]
 pub fn closest_point_on_triangle(p: &Vec3, t: &[Vec3; 3]) -> (Vec3, TriangleFeature) {
     let [a, b, c] = t;
     let ab = b - a;

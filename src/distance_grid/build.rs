@@ -1,25 +1,27 @@
 //! Building the nearest-face grid, in parallel, touching only each face's neighbourhood.
 //!
-//! The rule (proof in docs/formats.md, "Why the candidates are exact"): for a cell with centre
-//! `c`, half-diagonal `r = (√3/2)·s` and `d_c = min_f dist(c, f)`, the candidates are
-//! `{f : dist(c, f) ≤ d_c + 2r}`, and the cell is stored iff `d_c ≤ band + r`. Every candidate
-//! of a stored cell is therefore within `R = band + 3r` of its centre, so only (cell, face)
-//! pairs closer than `R` are ever evaluated:
+//! The rule (statement and proof in docs/formats.md, "Why the answer is exact"): a cell with
+//! centre `c` and half-diagonal `r = (√3/2)·s` is stored iff `d_c = min_f dist(c, f) ≤ band + r`;
+//! its candidates are `g`, the face nearest to `c`, and every face `f` whose lower bound `LB_f`
+//! over the cell does not exceed the upper bound `UB = max over the cell's corners of
+//! dist(corner, g)`. Since `UB ≤ d_c + r` and `LB_f ≥ dist(c, f) − r`, every candidate is within
+//! `R = band + 3r` of its cell's centre, so only (cell, face) pairs closer than `R` are visited:
 //!
 //! 1. per face (parallel): the bricks (8³ cells) whose cell centres can lie within `R` of it;
 //! 2. the (brick, face) pairs, sorted: each brick's face list;
-//! 3. per brick (parallel, results collected in brick order): for each of its faces, the
-//!    cells of the brick within `R` of the face (distance evaluated exactly), then per cell
-//!    `d_c`, the storage test and the candidate list (faces ascending);
+//! 3. per brick (parallel, results collected in brick order): pass 1 finds `d_c` and `g` of
+//!    every cell centre within `band + r`; then `UB` per stored cell; pass 2 keeps the
+//!    candidates, ordered by distance from the centre (ties by index) so that queries find
+//!    the answer first and skip the rest by their boxes;
 //! 4. concatenation into the CSR table.
 //!
 //! Every float is computed by one thread in a fixed order: the result is byte-identical at
-//! any thread count. A slack of `ε = 1e-6·s` (plus rounding of the coordinates' magnitude) is
-//! added to every threshold: it only adds candidates, so the rounded distances of the query
-//! still find the face a brute-force search finds.
+//! any thread count. A slack `ε = 1e-6·s` (plus 1e-12 of the coordinates' magnitude) is added to
+//! every threshold: it only adds candidates, so rounding can never drop the face a brute-force
+//! search finds.
 
 use super::{brick_dims, DistanceGrid, GridError, GridParams, Pseudonormals, BRICK, BRICK_CELLS};
-use crate::geometry::{distance_squared_to_triangle, Aabb, FaceId, Vec3};
+use crate::geometry::{distance_squared_to_triangle, Aabb, Vec3};
 use crate::mesh::TriMesh;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -83,7 +85,7 @@ pub fn build(
         dims[k] = n as u32;
     }
     let nb = brick_dims(dims);
-    let base_bytes = mesh.vertices.len() as u64 * 48 + mesh.triangles.len() as u64 * 108;
+    let base_bytes = mesh.vertices.len() as u64 * 48 + mesh.triangles.len() as u64 * 228;
     let too_large = |needed: u64, exact: bool| GridError::TooLarge {
         needed,
         limit: options.max_memory,
@@ -106,10 +108,7 @@ pub fn build(
     }
     let band_cells = band_cells as u64;
 
-    let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
-        .map(|f| mesh.triangle(FaceId(f as u32)))
-        .collect();
-    let boxes: Vec<Aabb> = corners.iter().map(|t| Aabb::around(t).unwrap()).collect();
+    let (corners, boxes) = super::face_corners(&mesh);
     let geometry = Geometry {
         origin,
         s,
@@ -168,9 +167,21 @@ pub fn build(
     // 3. Per brick, with the candidates' bytes counted as they are produced: the build stops
     // as soon as the running total passes the limit, and reports the extrapolated total.
     let thresholds = Thresholds {
-        reach2: reach * reach,
         store2: (params.band + r + eps).powi(2),
-        widen: 2.0 * r + eps,
+        half_diagonal: r,
+        slack: eps,
+    };
+    let planes = corners
+        .iter()
+        .map(|[a, b, c]| {
+            let n = (b - a).cross(&(c - a)).normalize();
+            (n, n.dot(a), 0.5 * s * n.abs().sum())
+        })
+        .collect();
+    let face_data = FaceData {
+        corners,
+        boxes,
+        planes,
     };
     let produced = AtomicU64::new(base_bytes + table_bytes);
     let done = AtomicU64::new(0);
@@ -184,9 +195,14 @@ pub fn build(
                 return None;
             }
             let key = pairs[start].0;
-            let faces = pairs[start..end].iter().map(|&(_, f)| f);
+            scratch.faces.clear();
+            scratch
+                .faces
+                .extend(pairs[start..end].iter().map(|&(_, f)| f));
+            let faces = std::mem::take(&mut scratch.faces);
             let (cells, evaluated) =
-                geometry.brick_cells(key, faces, &corners, &boxes, &thresholds, scratch);
+                geometry.brick_cells(key, &faces, &face_data, &thresholds, scratch);
+            scratch.faces = faces;
             evaluations.fetch_add(evaluated, Ordering::Relaxed);
             let bytes = cells.as_ref().map_or(0, |c| c.faces.len() as u64 * 4);
             let total = produced.fetch_add(bytes, Ordering::Relaxed) + bytes;
@@ -242,6 +258,8 @@ pub fn build(
         brick_keys,
         cell_start,
         candidates,
+        corners: face_data.corners,
+        boxes: face_data.boxes,
     };
     Ok((grid, stats))
 }
@@ -254,12 +272,31 @@ struct Geometry {
 }
 
 struct Thresholds {
-    /// Squared reach `R²`: pairs farther apart are never candidates.
-    reach2: f64,
     /// Squared storage threshold `(band + r + ε)²`.
     store2: f64,
-    /// `2r + ε`: candidates are within `d_c + widen`.
-    widen: f64,
+    /// `r`, half the cell diagonal.
+    half_diagonal: f64,
+    /// `ε`, added to upper bounds.
+    slack: f64,
+}
+
+/// Per-face data of the build.
+struct FaceData {
+    corners: Vec<[Vec3; 3]>,
+    boxes: Vec<Aabb>,
+    /// Unit normal `n`, offset `n·a` and the half-cell's support `(s/2)(|n_x| + |n_y| + |n_z|)`:
+    /// a cell box with centre `c` is at least `|n·c − offset| − support` from the plane.
+    planes: Vec<(Vec3, f64, f64)>,
+}
+
+/// Squared distance between two boxes (0 if they overlap).
+fn box_gap_squared(a: &Aabb, b: &Aabb) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let gap = (b.min[k] - a.max[k]).max(a.min[k] - b.max[k]).max(0.0);
+        d2 += gap * gap;
+    }
+    d2
 }
 
 /// One brick's cells: offsets (relative to its first candidate) and candidates.
@@ -272,11 +309,15 @@ struct BrickCells {
 /// Per-thread buffers reused across bricks.
 #[derive(Default)]
 struct Scratch {
-    /// (local cell, face, squared distance) within reach, in face order.
+    /// (local cell, candidate face, squared distance from the centre), in face order.
     pairs: Vec<(u16, u32, f64)>,
-    sorted: Vec<(u32, f64)>,
+    sorted: Vec<(f64, u32)>,
+    faces: Vec<u32>,
     counts: Vec<u32>,
+    next: Vec<u32>,
     nearest2: Vec<f64>,
+    nearest: Vec<u32>,
+    upper: Vec<f64>,
 }
 
 impl Geometry {
@@ -320,12 +361,19 @@ impl Geometry {
 
     /// The stored cells of one brick from its face list (ascending); `None` if none is stored.
     /// Also returns the number of exact distances evaluated.
+    ///
+    /// Pass 1 finds, for every cell centre within `band + r` of the surface, its distance `d_c`
+    /// and nearest face `g`. Pass 2 keeps, for each stored cell, the faces `f` whose lower bound
+    /// `LB_f` (the largest of: the cell box's distance to `f`'s bounding box, to `f`'s plane,
+    /// and `dist(c, f) − r`) is at most the upper bound `UB = max over the 8 cell corners of
+    /// dist(corner, g)` (distance to a triangle is convex, so its maximum over the box is at a
+    /// corner): a face that is nearest at some point `p` of the cell has
+    /// `LB_f ≤ dist(p, f) ≤ dist(p, g) ≤ UB`.
     fn brick_cells(
         &self,
         key: u64,
-        faces: impl Iterator<Item = u32>,
-        corners: &[[Vec3; 3]],
-        boxes: &[Aabb],
+        faces: &[u32],
+        mesh: &FaceData,
         th: &Thresholds,
         scratch: &mut Scratch,
     ) -> (Option<BrickCells>, u64) {
@@ -335,79 +383,156 @@ impl Geometry {
         let first = [bx, by, bz].map(|b| (b * BRICK as u64) as i64);
         let last: [i64; 3] =
             std::array::from_fn(|k| (first[k] + BRICK as i64 - 1).min(self.dims[k] as i64 - 1));
-        let reach = th.reach2.sqrt();
-        scratch.pairs.clear();
+        let half = 0.5 * self.s;
+        let centre = |x: i64, y: i64, z: i64| {
+            self.origin + Vec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5) * self.s
+        };
+        let local = |x: i64, y: i64, z: i64| {
+            ((z - first[2]) as usize * BRICK + (y - first[1]) as usize) * BRICK
+                + (x - first[0]) as usize
+        };
+        let mut evaluated = 0u64;
+
+        // Pass 1: nearest face of each cell centre within `store` (ties: smallest index).
+        let store = th.store2.sqrt();
         scratch.nearest2.clear();
         scratch.nearest2.resize(BRICK_CELLS, f64::INFINITY);
-        let mut evaluated = 0u64;
-        for f in faces {
-            let aabb = &boxes[f as usize];
-            let t = &corners[f as usize];
-            let grown = aabb.expanded(reach);
+        scratch.nearest.clear();
+        scratch.nearest.resize(BRICK_CELLS, u32::MAX);
+        for &f in faces {
+            let aabb = &mesh.boxes[f as usize];
+            let t = &mesh.corners[f as usize];
+            let grown = aabb.expanded(store);
             let r: [(i64, i64); 3] = std::array::from_fn(|k| {
                 self.centre_range(k, grown.min[k], grown.max[k], first[k], last[k])
             });
             for z in r[2].0..=r[2].1 {
                 for y in r[1].0..=r[1].1 {
                     for x in r[0].0..=r[0].1 {
-                        let c = self.origin
-                            + Vec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5) * self.s;
-                        if aabb.distance_squared(&c) > th.reach2 {
+                        let c = centre(x, y, z);
+                        let l = local(x, y, z);
+                        let bound = aabb.distance_squared(&c);
+                        if bound > th.store2 || bound >= scratch.nearest2[l] {
                             continue;
                         }
                         evaluated += 1;
                         let d2 = distance_squared_to_triangle(&c, t);
-                        if d2 > th.reach2 {
-                            continue;
+                        if d2 <= th.store2 && d2 < scratch.nearest2[l] {
+                            scratch.nearest2[l] = d2;
+                            scratch.nearest[l] = f;
                         }
-                        let local = (((z - first[2]) as usize * BRICK + (y - first[1]) as usize)
-                            * BRICK
-                            + (x - first[0]) as usize) as u16;
-                        let nearest = &mut scratch.nearest2[local as usize];
-                        *nearest = nearest.min(d2);
-                        scratch.pairs.push((local, f, d2));
                     }
                 }
             }
         }
-        if !scratch.nearest2.iter().any(|&d2| d2 <= th.store2) {
+        if scratch.nearest.iter().all(|&g| g == u32::MAX) {
             return (None, evaluated);
+        }
+
+        // Upper bound of the distance to the surface over each stored cell.
+        scratch.upper.clear();
+        scratch.upper.resize(BRICK_CELLS, f64::NEG_INFINITY);
+        let mut upper_max = 0.0f64;
+        for z in first[2]..=last[2] {
+            for y in first[1]..=last[1] {
+                for x in first[0]..=last[0] {
+                    let l = local(x, y, z);
+                    let g = scratch.nearest[l];
+                    if g == u32::MAX {
+                        continue;
+                    }
+                    let c = centre(x, y, z);
+                    let t = &mesh.corners[g as usize];
+                    let mut worst = 0.0f64;
+                    for corner in 0..8 {
+                        let offset = Vec3::new(
+                            if corner & 1 == 0 { -half } else { half },
+                            if corner & 2 == 0 { -half } else { half },
+                            if corner & 4 == 0 { -half } else { half },
+                        );
+                        worst = worst.max(distance_squared_to_triangle(&(c + offset), t));
+                    }
+                    evaluated += 8;
+                    let ub = worst.sqrt() + th.slack;
+                    scratch.upper[l] = ub;
+                    upper_max = upper_max.max(ub);
+                }
+            }
+        }
+
+        // Pass 2: candidates, pushed in face order (then stably grouped by cell).
+        scratch.pairs.clear();
+        let extent = Vec3::repeat(half);
+        for &f in faces {
+            let aabb = &mesh.boxes[f as usize];
+            let t = &mesh.corners[f as usize];
+            let (normal, offset, support) = mesh.planes[f as usize];
+            let grown = aabb.expanded(upper_max + half);
+            let r: [(i64, i64); 3] = std::array::from_fn(|k| {
+                self.centre_range(k, grown.min[k], grown.max[k], first[k], last[k])
+            });
+            for z in r[2].0..=r[2].1 {
+                for y in r[1].0..=r[1].1 {
+                    for x in r[0].0..=r[0].1 {
+                        let l = local(x, y, z);
+                        let ub = scratch.upper[l];
+                        if ub < 0.0 {
+                            continue;
+                        }
+                        // The nearest face of the centre is always a candidate.
+                        let mut d2 = scratch.nearest2[l];
+                        if scratch.nearest[l] != f {
+                            let c = centre(x, y, z);
+                            let cell = Aabb {
+                                min: c - extent,
+                                max: c + extent,
+                            };
+                            if box_gap_squared(&cell, aabb) > ub * ub
+                                || (normal.dot(&c) - offset).abs() - support > ub
+                            {
+                                continue;
+                            }
+                            evaluated += 1;
+                            d2 = distance_squared_to_triangle(&c, t);
+                            if d2.sqrt() - th.half_diagonal > ub {
+                                continue;
+                            }
+                        }
+                        scratch.pairs.push((l as u16, f, d2));
+                    }
+                }
+            }
         }
         // Counting sort by cell, stable: faces stay ascending within a cell.
         scratch.counts.clear();
         scratch.counts.resize(BRICK_CELLS + 1, 0);
-        for &(local, _, _) in &scratch.pairs {
-            scratch.counts[local as usize + 1] += 1;
+        for &(l, _, _) in &scratch.pairs {
+            scratch.counts[l as usize + 1] += 1;
         }
         for k in 0..BRICK_CELLS {
             scratch.counts[k + 1] += scratch.counts[k];
         }
         scratch.sorted.clear();
-        scratch.sorted.resize(scratch.pairs.len(), (0, 0.0));
-        {
-            let mut next = scratch.counts.clone();
-            for &(local, f, d2) in &scratch.pairs {
-                scratch.sorted[next[local as usize] as usize] = (f, d2);
-                next[local as usize] += 1;
-            }
+        scratch.sorted.resize(scratch.pairs.len(), (0.0, 0));
+        scratch.next.clear();
+        scratch
+            .next
+            .extend_from_slice(&scratch.counts[..BRICK_CELLS]);
+        for &(l, f, d2) in &scratch.pairs {
+            scratch.sorted[scratch.next[l as usize] as usize] = (d2, f);
+            scratch.next[l as usize] += 1;
         }
-        let mut starts = Vec::with_capacity(BRICK_CELLS);
-        let mut out = Vec::new();
+        // Within a cell: nearest to the centre first (ties by index; no NaN here).
         for k in 0..BRICK_CELLS {
-            starts.push(out.len() as u32);
-            let nearest2 = scratch.nearest2[k];
-            if nearest2 > th.store2 {
-                continue;
-            }
-            let limit = nearest2.sqrt() + th.widen;
-            let limit2 = limit * limit;
-            let cell = &scratch.sorted[scratch.counts[k] as usize..scratch.counts[k + 1] as usize];
-            out.extend(cell.iter().filter(|c| c.1 <= limit2).map(|c| c.0));
+            let cell =
+                &mut scratch.sorted[scratch.counts[k] as usize..scratch.counts[k + 1] as usize];
+            cell.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         }
+        let out: Vec<u32> = scratch.sorted.iter().map(|&(_, f)| f).collect();
         (
             Some(BrickCells {
                 key,
-                starts,
+                starts: scratch.counts[..BRICK_CELLS].to_vec(),
                 faces: out,
             }),
             evaluated,

@@ -231,14 +231,18 @@ impl DistanceGrid {
         if candidates.iter().any(|&f| f as usize >= nf) {
             return corrupt("candidate face");
         }
+        let mesh = TriMesh {
+            vertices,
+            triangles,
+        };
+        let (corners, boxes) = super::face_corners(&mesh);
         Ok(DistanceGrid {
+            corners,
+            boxes,
             params,
             origin,
             dims,
-            mesh: TriMesh {
-                vertices,
-                triangles,
-            },
+            mesh,
             mesh_hash,
             normals: Pseudonormals { face, edge, vertex },
             brick_keys,

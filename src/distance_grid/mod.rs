@@ -26,7 +26,7 @@ pub use normals::Pseudonormals;
 
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::{
-    closest_point_on_triangle, FaceId, SurfaceField, SurfaceQuery, TriangleFeature, Vec3,
+    closest_point_on_triangle, Aabb, FaceId, SurfaceField, SurfaceQuery, TriangleFeature, Vec3,
 };
 use crate::mesh::TriMesh;
 use std::path::PathBuf;
@@ -189,8 +189,14 @@ pub struct DistanceGrid {
     /// `candidates[cell_start[b·512 + k] .. cell_start[b·512 + k + 1]]`; empty when equal.
     /// Local cell index `k = (lz · 8 + ly) · 8 + lx`.
     cell_start: Vec<u32>,
-    /// Candidate faces, ascending within a cell.
+    /// Candidate faces of each cell, by increasing distance from the cell centre (ties: by index),
+    /// so that the first is usually the answer and the others are skipped by their boxes.
     candidates: Vec<u32>,
+    /// The corners of every face, contiguous (derived from `mesh`, not stored in the file): a
+    /// query touches one cache line per candidate instead of four.
+    corners: Vec<[Vec3; 3]>,
+    /// The bounding box of every face (derived): a cheap lower bound that skips most candidates.
+    boxes: Vec<Aabb>,
 }
 
 impl DistanceGrid {
@@ -256,7 +262,7 @@ impl DistanceGrid {
         let v = self.mesh.vertices.len() as u64;
         let f = self.mesh.triangles.len() as u64;
         v * (24 + 24)
-            + f * (12 + 24 + 72)
+            + f * (12 + 24 + 72 + 72 + 48)
             + self.brick_keys.len() as u64 * 8
             + self.cell_start.len() as u64 * 4
             + self.candidates.len() as u64 * 4
@@ -312,19 +318,31 @@ impl DistanceGrid {
         self.answer(p, 0..self.mesh.triangles.len() as u32)
     }
 
-    /// Nearest among `faces` (ascending), as a query answer; `None` beyond the band.
+    /// Nearest among `faces` (any order), as a query answer; `None` beyond the band.
     fn answer(&self, p: &Vec3, faces: impl Iterator<Item = u32>) -> Option<SurfaceQuery> {
-        let mut best: Option<(f64, u32, Vec3, TriangleFeature)> = None;
+        let mut best: (f64, u32, Vec3, TriangleFeature) = (
+            f64::INFINITY,
+            u32::MAX,
+            Vec3::zeros(),
+            TriangleFeature::Face,
+        );
         for f in faces {
-            let triangle = self.mesh.triangle(FaceId(f));
-            let (q, feature) = closest_point_on_triangle(p, &triangle);
+            // The box is a lower bound: a face farther than the best cannot win (an equal one
+            // can, by a smaller index).
+            if self.boxes[f as usize].distance_squared(p) > best.0 {
+                continue;
+            }
+            let (q, feature) = closest_point_on_triangle(p, &self.corners[f as usize]);
             let d2 = (q - p).norm_squared();
-            // Strict: among equal distances the smallest face index wins.
-            if best.is_none_or(|b| d2 < b.0) {
-                best = Some((d2, f, q, feature));
+            // The smallest distance, and among equal ones the smallest face index.
+            if d2 < best.0 || (d2 == best.0 && f < best.1) {
+                best = (d2, f, q, feature);
             }
         }
-        let (d2, f, closest_point, feature) = best?;
+        let (d2, f, closest_point, feature) = best;
+        if f == u32::MAX {
+            return None;
+        }
         let distance = d2.sqrt();
         if distance > self.params.band {
             return None;
@@ -359,6 +377,18 @@ impl SurfaceField for DistanceGrid {
     fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
         DistanceGrid::query(self, point)
     }
+}
+
+/// The corners of every face of `mesh`, contiguous, and their bounding boxes.
+pub(crate) fn face_corners(mesh: &TriMesh) -> (Vec<[Vec3; 3]>, Vec<Aabb>) {
+    let corners: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
+        .map(|f| mesh.triangle(FaceId(f as u32)))
+        .collect();
+    let boxes = corners
+        .iter()
+        .map(|t| Aabb::around(t).expect("three corners"))
+        .collect();
+    (corners, boxes)
 }
 
 /// Bricks along each axis.

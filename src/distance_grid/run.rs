@@ -172,7 +172,7 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
         _ => f64::NAN,
     };
     let value: f64 = number.parse().unwrap_or(f64::NAN) * factor;
-    if value.is_finite() && value >= 1.0 && value < 1.8e19 {
+    if (1.0..1.8e19).contains(&value) {
         Ok(value as u64)
     } else {
         Err(format!(

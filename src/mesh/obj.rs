@@ -91,12 +91,15 @@ pub fn load_obj(path: impl AsRef<Path>, options: &ObjOptions) -> Result<LoadedMe
         path: owned(),
         offset: e.valid_up_to(),
     })?;
-    let load_options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
+    // Field by field: other tobj features add fields that must keep their defaults.
+    #[allow(clippy::field_reassign_with_default)]
+    let load_options = {
+        let mut o = tobj::LoadOptions::default();
+        o.triangulate = true;
+        o.single_index = true;
+        o.ignore_points = true;
+        o.ignore_lines = true;
+        o
     };
     let (models, _materials) = tobj::load_obj_buf(
         &mut std::io::Cursor::new(text.as_bytes()),
