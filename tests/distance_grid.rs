@@ -430,3 +430,37 @@ fn over_the_memory_limit_is_refused() {
         .to_string();
     assert!(e.contains("over --max-memory 64.0 MiB"), "{e}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, .. ProptestConfig::default() })]
+
+    /// The two facts the exactness proof (docs/formats.md) rests on, checked on random triangles
+    /// and cells: the maximum over a cell of the distance to a triangle is at a corner
+    /// (convexity), and `dist(c, f) − r` is a lower bound over the cell.
+    #[test]
+    fn distance_over_a_cell_is_bounded_by_corners_and_centre(
+        t in proptest::array::uniform3([-2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64]),
+        centre in [-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64],
+        s in 0.05..2.0f64,
+        samples in proptest::collection::vec([0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64], 64),
+    ) {
+        use floodsph::geometry::distance_squared_to_triangle as d2;
+        let t = t.map(Vec3::from);
+        let c = Vec3::from(centre);
+        let r = 0.5 * 3f64.sqrt() * s;
+        let corner_max = (0..8)
+            .map(|k| {
+                let o = Vec3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64);
+                d2(&(c + (o - Vec3::repeat(0.5)) * s), &t).sqrt()
+            })
+            .fold(0.0, f64::max);
+        let lower = d2(&c, &t).sqrt() - r;
+        for u in samples {
+            let p = c + (Vec3::from(u) - Vec3::repeat(0.5)) * s;
+            let d = d2(&p, &t).sqrt();
+            // 1e-12: rounding of the two evaluations.
+            prop_assert!(d <= corner_max + 1e-12);
+            prop_assert!(d >= lower - 1e-12);
+        }
+    }
+}
