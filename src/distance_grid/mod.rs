@@ -130,7 +130,9 @@ pub enum GridError {
 impl Classify for GridError {
     fn exit_kind(&self) -> ExitKind {
         match self {
-            GridError::Write { .. } | GridError::WriteResults(_) => ExitKind::Runtime,
+            GridError::WriteResults(_) => ExitKind::Runtime,
+            // A missing directory or a read-only place is the user's to fix; a full disk is not.
+            GridError::Write { source, .. } => source.exit_kind(),
             GridError::ReadPoints { source, .. } => source.exit_kind(),
             GridError::Read { source, .. } => source.exit_kind(),
             _ => ExitKind::BadInput,

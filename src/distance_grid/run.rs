@@ -46,6 +46,20 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
         origin(config.cell_size_given, "default: h/2"),
         config.support_radius
     ));
+    // Fail before the expensive part if the output cannot be written there.
+    if !is_stdio(&config.output) {
+        let parent = match config.output.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !parent.is_dir() {
+            return Err(CliError::bad_input(format!(
+                "-o {}: directory {} does not exist",
+                config.output.display(),
+                parent.display()
+            )));
+        }
+    }
     let loaded = load_obj(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
     let progress = Progress::new(100, "%", config.quiet);
