@@ -42,11 +42,31 @@ fn band_points(mesh: &TriMesh, band: f64, n: usize, seed: u64) -> Vec<Vec3> {
         .collect()
 }
 
+/// CPU time of this process (user + system), s: unlike wall time, barely affected by other
+/// processes on a shared machine. Linux only (reads /proc); NaN elsewhere.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    // Clock ticks are 100 per second on Linux (USER_HZ).
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: usize) {
-    let started = Instant::now();
+    let (started, cpu) = (Instant::now(), cpu_seconds());
     let (grid, stats) =
         DistanceGrid::build(mesh.clone(), &params, &BuildOptions::default()).expect("build");
     let build = started.elapsed().as_secs_f64();
+    let build_cpu = cpu_seconds() - cpu;
     let cells = grid.cell_stats();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bench.grid");
@@ -95,7 +115,7 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
     std::hint::black_box(hits);
 
     println!(
-        "{name}: {} faces, cell {} m, band {} m: build {build:.3} s ({} distance evaluations), \
+        "{name}: {} faces, cell {} m, band {} m: build {build:.3} s wall, {build_cpu:.2} s CPU ({} distance evaluations), \
          structure {}, file {} (save {save:.3} s, load {load:.3} s), {} cells stored in {} bricks, \
          candidates/cell mean {:.2} max {}; error vs brute force on {} points: max {max_error:e} m, \
          mean {mean_error:e} m, {mismatches} mismatches; queries {:.2} M/s on {} threads, {:.2} M/s on 1 \

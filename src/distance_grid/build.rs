@@ -2,17 +2,19 @@
 //!
 //! The rule (statement and proof in docs/formats.md, "Why the answer is exact"): a cell with
 //! centre `c` and half-diagonal `r = (√3/2)·s` is stored iff `d_c = min_f dist(c, f) ≤ band + r`;
-//! its candidates are `g`, the face nearest to `c`, and every face `f` whose lower bound `LB_f`
-//! over the cell does not exceed the upper bound `UB = max over the cell's corners of
-//! dist(corner, g)`. Since `UB ≤ d_c + r` and `LB_f ≥ dist(c, f) − r`, every candidate is within
-//! `R = band + 3r` of its cell's centre, so only (cell, face) pairs closer than `R` are visited:
+//! its candidates are `g`, the face nearest to `c`, and every face `f` near the cell whose lower
+//! bound `LB_f` over the cell does not exceed the upper bound `UB = max over the cell's corners
+//! of dist(corner, g)`. A face nearest to some point `p` of the cell has
+//! `dist(c, f) ≤ dist(p, f) + r ≤ UB + r ≤ d_c + 2r ≤ band + 3r`, so only faces within
+//! `R = band + 3r` of a cell centre need considering, found from each face's neighbourhood:
 //!
 //! 1. per face (parallel): the bricks (8³ cells) whose cell centres can lie within `R` of it;
 //! 2. the (brick, face) pairs, sorted: each brick's face list;
 //! 3. per brick (parallel, results collected in brick order): pass 1 finds `d_c` and `g` of
 //!    every cell centre within `band + r`; then `UB` per stored cell; pass 2 keeps the
-//!    candidates, ordered by distance from the centre (ties by index) so that queries find
-//!    the answer first and skip the rest by their boxes;
+//!    candidates (two cheap box tests, no distance evaluation), `g` first and the others by the
+//!    distance from the centre to their bounding box (ties by index), so that a query usually
+//!    finds the answer first and skips the rest by their boxes;
 //! 4. concatenation into the CSR table.
 //!
 //! Every float is computed by one thread in a fixed order: the result is byte-identical at
@@ -168,7 +170,6 @@ pub fn build(
     // as soon as the running total passes the limit, and reports the extrapolated total.
     let thresholds = Thresholds {
         store2: (params.band + r + eps).powi(2),
-        half_diagonal: r,
         slack: eps,
     };
     let planes = corners
@@ -274,8 +275,6 @@ struct Geometry {
 struct Thresholds {
     /// Squared storage threshold `(band + r + ε)²`.
     store2: f64,
-    /// `r`, half the cell diagonal.
-    half_diagonal: f64,
     /// `ε`, added to upper bounds.
     slack: f64,
 }
@@ -322,10 +321,15 @@ struct Scratch {
 
 impl Geometry {
     /// Cell index range `[lo, hi]` along axis `k` of centres within `[min, max]`, clamped to
-    /// `[first, last]`; conservative by one cell (the exact test filters).
+    /// `[first, last]`. Widened by a tolerance far above rounding (1e-6 of a cell): a centre
+    /// that a later exact test would accept is never left out.
     fn centre_range(&self, k: usize, min: f64, max: f64, first: i64, last: i64) -> (i64, i64) {
-        let lo = ((min - self.origin[k]) / self.s - 0.5).floor() as i64;
-        let hi = ((max - self.origin[k]) / self.s - 0.5).ceil() as i64;
+        let (lo, hi) = (
+            (min - self.origin[k]) / self.s - 0.5,
+            (max - self.origin[k]) / self.s - 0.5,
+        );
+        let lo = (lo - 1e-6 - 1e-12 * lo.abs()).ceil() as i64;
+        let hi = (hi + 1e-6 + 1e-12 * hi.abs()).floor() as i64;
         (lo.max(first), hi.min(last))
     }
 
@@ -363,9 +367,9 @@ impl Geometry {
     /// Also returns the number of exact distances evaluated.
     ///
     /// Pass 1 finds, for every cell centre within `band + r` of the surface, its distance `d_c`
-    /// and nearest face `g`. Pass 2 keeps, for each stored cell, the faces `f` whose lower bound
-    /// `LB_f` (the largest of: the cell box's distance to `f`'s bounding box, to `f`'s plane,
-    /// and `dist(c, f) − r`) is at most the upper bound `UB = max over the 8 cell corners of
+    /// and nearest face `g`. Pass 2 keeps, for each stored cell, the faces `f` of the brick's
+    /// list whose lower bound `LB_f` (the larger of the cell box's distances to `f`'s bounding
+    /// box and to `f`'s plane) is at most the upper bound `UB = max over the 8 cell corners of
     /// dist(corner, g)` (distance to a triangle is convex, so its maximum over the box is at a
     /// corner): a face that is nearest at some point `p` of the cell has
     /// `LB_f ≤ dist(p, f) ≤ dist(p, g) ≤ UB`.
@@ -465,7 +469,6 @@ impl Geometry {
         let extent = Vec3::repeat(half);
         for &f in faces {
             let aabb = &mesh.boxes[f as usize];
-            let t = &mesh.corners[f as usize];
             let (normal, offset, support) = mesh.planes[f as usize];
             let grown = aabb.expanded(upper_max + half);
             let r: [(i64, i64); 3] = std::array::from_fn(|k| {
@@ -480,7 +483,9 @@ impl Geometry {
                             continue;
                         }
                         // The nearest face of the centre is always a candidate.
-                        let mut d2 = scratch.nearest2[l];
+                        // Sort key: the nearest face of the centre first, then by the
+                        // distance from the centre to the face's box (ties by index).
+                        let mut key = -1.0;
                         if scratch.nearest[l] != f {
                             let c = centre(x, y, z);
                             let cell = Aabb {
@@ -492,13 +497,9 @@ impl Geometry {
                             {
                                 continue;
                             }
-                            evaluated += 1;
-                            d2 = distance_squared_to_triangle(&c, t);
-                            if d2.sqrt() - th.half_diagonal > ub {
-                                continue;
-                            }
+                            key = aabb.distance_squared(&c);
                         }
-                        scratch.pairs.push((l as u16, f, d2));
+                        scratch.pairs.push((l as u16, f, key));
                     }
                 }
             }
