@@ -132,6 +132,9 @@ fn probe_refuses_bad_rows_and_bad_grids() {
         .run(EXE, &["probe", "cube.grid", "-"], Some(b"1,2,3,4\n"))
         .bad_input(&["standard input: line 1"]);
     sandbox
+        .run(EXE, &["probe", "cube.grid", "-"], Some(b"1,2,abc\n"))
+        .bad_input(&["standard input: line 1", "found `1,2,abc`"]);
+    sandbox
         .run(EXE, &["probe", "missing.grid", "-"], Some(b""))
         .bad_input(&["missing.grid: cannot read"]);
     sandbox.write("points.csv", "0,0,0\n");

@@ -131,8 +131,8 @@ pub fn probe(grid: &PathBuf, points: &PathBuf, out: &mut impl Write) -> Result<u
             Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
                 Vec3::new(v[0], v[1], v[2])
             }
-            // A header is allowed as the first line.
-            None if n == 0 && count == 0 => continue,
+            // A header (no field a number) is allowed as the first line.
+            None if n == 0 && fields.iter().all(|f| f.parse::<f64>().is_err()) => continue,
             _ => {
                 return Err(GridError::Points {
                     source_name,
