@@ -105,13 +105,14 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
         .filter(|p| grid.query(p).is_some())
         .count();
     let parallel = queries.len() as f64 / started.elapsed().as_secs_f64();
-    let single: Vec<Vec3> = queries[..500_000].to_vec();
-    let started = Instant::now();
+    let single: Vec<Vec3> = queries[..1_000_000].to_vec();
+    let (started, cpu) = (Instant::now(), cpu_seconds());
     let mut hits = 0usize;
     for p in &single {
         hits += grid.query(p).is_some() as usize;
     }
     let serial = single.len() as f64 / started.elapsed().as_secs_f64();
+    let per_cpu_second = single.len() as f64 / (cpu_seconds() - cpu);
     std::hint::black_box(hits);
 
     println!(
@@ -119,7 +120,7 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
          structure {}, file {} (save {save:.3} s, load {load:.3} s), {} cells stored in {} bricks, \
          candidates/cell mean {:.2} max {}; error vs brute force on {} points: max {max_error:e} m, \
          mean {mean_error:e} m, {mismatches} mismatches; queries {:.2} M/s on {} threads, {:.2} M/s on 1 \
-         ({:.0}% of query points in the band)",
+         ({:.2} M per CPU-second; {:.0}% of query points in the band)",
         mesh.triangles.len(),
         params.cell_size,
         params.band,
@@ -134,6 +135,7 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
         parallel / 1e6,
         rayon::current_num_threads(),
         serial / 1e6,
+        per_cpu_second / 1e6,
         100.0 * answered as f64 / queries.len() as f64,
     );
 }

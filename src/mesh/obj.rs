@@ -317,6 +317,8 @@ mod tests {
         let e = load_obj(&empty, &ObjOptions::default()).unwrap_err();
         assert!(e.to_string().contains("no triangles"), "{e}");
         assert_eq!("Z".parse::<UpAxis>(), Ok(UpAxis::Z));
+        assert_eq!(serde_json::from_str::<UpAxis>("\"y\"").unwrap(), UpAxis::Y);
+        assert!(serde_json::from_str::<UpAxis>("\"x\"").is_err());
         assert!("x".parse::<UpAxis>().is_err());
     }
 }
