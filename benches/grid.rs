@@ -113,6 +113,18 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
     }
     let serial = single.len() as f64 / started.elapsed().as_secs_f64();
     let per_cpu_second = single.len() as f64 / (cpu_seconds() - cpu);
+    // The same points in spatial order (by 2 m blocks), as a simulation's sorted particles come.
+    let mut sorted = single.clone();
+    let block = |p: &Vec3| (p / 2.0).map(|x| x.floor() as i64);
+    sorted.sort_by_key(|p| {
+        let b = block(p);
+        (b.z, b.y, b.x)
+    });
+    let cpu = cpu_seconds();
+    for p in &sorted {
+        hits += grid.query(p).is_some() as usize;
+    }
+    let sorted_per_cpu_second = sorted.len() as f64 / (cpu_seconds() - cpu);
     std::hint::black_box(hits);
 
     println!(
@@ -120,7 +132,7 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
          structure {}, file {} (save {save:.3} s, load {load:.3} s), {} cells stored in {} bricks, \
          candidates/cell mean {:.2} max {}; error vs brute force on {} points: max {max_error:e} m, \
          mean {mean_error:e} m, {mismatches} mismatches; queries {:.2} M/s on {} threads, {:.2} M/s on 1 \
-         ({:.2} M per CPU-second; {:.0}% of query points in the band)",
+         ({:.2} M per CPU-second, {:.2} M in spatial order; {:.0}% of query points in the band)",
         mesh.triangles.len(),
         params.cell_size,
         params.band,
@@ -136,6 +148,7 @@ fn measure(name: &str, mesh: &TriMesh, params: GridParams, brute_force_points: u
         rayon::current_num_threads(),
         serial / 1e6,
         per_cpu_second / 1e6,
+        sorted_per_cpu_second / 1e6,
         100.0 * answered as f64 / queries.len() as f64,
     );
 }
