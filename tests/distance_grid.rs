@@ -464,3 +464,36 @@ proptest! {
         }
     }
 }
+
+/// Each of the three refusals: from the band volume, and during the build when the volume
+/// estimate passed but the candidates do not fit (limits just under the real size).
+#[test]
+fn memory_limit_is_enforced_whatever_the_estimate() {
+    let params = GridParams {
+        cell_size: 0.25,
+        band: 1.0,
+    };
+    let full = DistanceGrid::build(small_city(), &params, &BuildOptions::default())
+        .unwrap()
+        .0;
+    let needed = full.memory_bytes();
+    for fraction in [0.1, 0.5, 0.9, 0.99] {
+        let limit = (needed as f64 * fraction) as u64;
+        let options = BuildOptions {
+            max_memory: limit,
+            progress: None,
+        };
+        let e = DistanceGrid::build(small_city(), &params, &options)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("the grid would need") && e.contains("over --max-memory"),
+            "{e}"
+        );
+    }
+    let options = BuildOptions {
+        max_memory: 2 * needed,
+        progress: None,
+    };
+    assert!(DistanceGrid::build(small_city(), &params, &options).is_ok());
+}
