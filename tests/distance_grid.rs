@@ -391,6 +391,28 @@ fn file_round_trip_and_refusals() {
     longer.extend_from_slice(b"junk");
     damaged("longer.grid", &longer, "trailing");
     damaged("empty.grid", b"", "truncated");
+    // Crafted files with a valid checksum: absurd counts, an out-of-range index. Refused, no panic.
+    let resealed = |mut data: Vec<u8>| {
+        let checksum = *blake3::hash(&data[48..]).as_bytes();
+        data[16..48].copy_from_slice(&checksum);
+        data
+    };
+    let mut counts = bytes.clone();
+    counts[176..184].copy_from_slice(&(1u64 << 62).to_le_bytes());
+    damaged(
+        "counts.grid",
+        &resealed(counts),
+        "inconsistent grid file (array sizes)",
+    );
+    let mut index = bytes.clone();
+    let vertices = u64::from_le_bytes(bytes[176..184].try_into().unwrap()) as usize;
+    let first_index = 208 + 24 * vertices;
+    index[first_index..first_index + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    damaged(
+        "index.grid",
+        &resealed(index),
+        "inconsistent grid file (triangle index)",
+    );
 }
 
 #[test]

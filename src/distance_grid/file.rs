@@ -157,7 +157,7 @@ impl DistanceGrid {
             candidates: header.u64(),
         };
         debug_assert_eq!(header.at, HEADER_LEN);
-        let expected = HEADER_LEN as u64 + stated_payload;
+        let expected = (HEADER_LEN as u64).saturating_add(stated_payload);
         if (bytes.len() as u64) < expected {
             return Err(truncated(expected, bytes.len()));
         }
@@ -174,7 +174,7 @@ impl DistanceGrid {
         // From here on the bytes are what `save` wrote, unless crafted: the checks below keep
         // a crafted file from making a query index out of bounds.
         let corrupt = |what: &str| Err(format!("inconsistent grid file ({what})"));
-        if brick as usize != BRICK || payload_len(&counts) != stated_payload {
+        if brick as usize != BRICK || checked_payload_len(&counts) != Some(stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -263,16 +263,20 @@ struct Counts {
     candidates: u64,
 }
 
-/// Bytes of the arrays after the header.
+/// Bytes of the arrays after the header (`None` if a crafted count overflows).
+fn checked_payload_len(c: &Counts) -> Option<u64> {
+    let parts = [
+        c.vertices.checked_mul(48)?,
+        c.faces.checked_mul(12 + 24 + 72)?,
+        c.bricks.checked_mul(8 + 4 * BRICK_CELLS as u64)?,
+        4,
+        c.candidates.checked_mul(4)?,
+    ];
+    parts.iter().try_fold(0u64, |sum, &p| sum.checked_add(p))
+}
+
 fn payload_len(c: &Counts) -> u64 {
-    c.vertices * 24
-        + c.faces * 12
-        + c.faces * 24
-        + c.faces * 72
-        + c.vertices * 24
-        + c.bricks * 8
-        + (c.bricks * BRICK_CELLS as u64 + 1) * 4
-        + c.candidates * 4
+    checked_payload_len(c).expect("counts of an in-memory grid fit")
 }
 
 fn vec3s<'a, I: IntoIterator<Item = &'a Vec3>>(v: I) -> impl Iterator<Item = f64> + use<'a, I> {
