@@ -437,6 +437,29 @@ fn same_grid_at_any_thread_count() {
 }
 
 #[test]
+fn a_huge_sparse_extent_is_refused_cleanly() {
+    // Two small triangles a thousand kilometres apart with millimetre cells: the band is tiny,
+    // but the grid's box would have ~10^27 cells, more than brick keys can number.
+    let v = [
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(0.01, 0.0, 0.0),
+        Vec3::new(0.0, 0.01, 0.0),
+        Vec3::new(1e6, 1e6, 1e6),
+        Vec3::new(1e6 + 0.01, 1e6, 1e6),
+        Vec3::new(1e6, 1e6 + 0.01, 1e6),
+    ];
+    let (mesh, _) = TriMesh::from_triangles(&v, &[[0, 1, 2], [3, 4, 5]]).unwrap();
+    let params = GridParams {
+        cell_size: 0.001,
+        band: 0.002,
+    };
+    let e = DistanceGrid::build(mesh, &params, &BuildOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cell size 0.001 m is too small"), "{e}");
+}
+
+#[test]
 fn over_the_memory_limit_is_refused() {
     let mesh = small_city();
     let params = GridParams {

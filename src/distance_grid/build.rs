@@ -87,6 +87,14 @@ pub fn build(
         dims[k] = n as u32;
     }
     let nb = brick_dims(dims);
+    if super::total_bricks(dims).is_none() {
+        return Err(GridError::Params(format!(
+            "cell size {s} m is too small for a mesh spanning {:.1} × {:.1} × {:.1} m (the grid's box would have more than 2^71 cells)",
+            grown.max.x - grown.min.x,
+            grown.max.y - grown.min.y,
+            grown.max.z - grown.min.z
+        )));
+    }
     let base_bytes = mesh.vertices.len() as u64 * 48 + mesh.triangles.len() as u64 * 228;
     let too_large = |needed: u64, exact: bool| GridError::TooLarge {
         needed,

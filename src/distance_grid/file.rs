@@ -216,7 +216,9 @@ impl DistanceGrid {
         if hash_parts(&vertices, &triangles) != mesh_hash {
             return corrupt("mesh hash");
         }
-        let total_bricks = super::brick_dims(dims).iter().product::<u64>();
+        let Some(total_bricks) = super::total_bricks(dims) else {
+            return corrupt("grid dimensions");
+        };
         if brick_keys.windows(2).any(|w| w[0] >= w[1])
             || brick_keys.last().is_some_and(|&k| k >= total_bricks)
         {

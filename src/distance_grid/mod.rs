@@ -393,6 +393,12 @@ pub(crate) fn face_corners(mesh: &TriMesh) -> (Vec<[Vec3; 3]>, Vec<Aabb>) {
     (corners, boxes)
 }
 
+/// Total bricks of the grid's box, if brick keys fit in a u64 (with room: < 2^62).
+pub(crate) fn total_bricks(dims: [u32; 3]) -> Option<u64> {
+    let total: u128 = brick_dims(dims).iter().map(|&n| n as u128).product();
+    (total < 1 << 62).then_some(total as u64)
+}
+
 /// Bricks along each axis.
 pub(crate) fn brick_dims(dims: [u32; 3]) -> [u64; 3] {
     dims.map(|d| (d as u64).div_ceil(BRICK as u64))
