@@ -11,7 +11,7 @@ use crate::geometry::Vec3;
 use crate::mesh::{load_obj, ObjOptions};
 use crate::progress::Progress;
 use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A validated `preprocess MESH -o GRID` invocation.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,7 +98,7 @@ pub const PROBE_HEADER: &str = "x,y,z,distance,signed_distance,nx,ny,nz,face";
 
 /// Answers every point of `points` (CSV `x,y,z`, header optional, `-` for stdin) from the grid
 /// file, one CSV row each on `out`. Returns the number of points.
-pub fn probe(grid: &PathBuf, points: &PathBuf, out: &mut impl Write) -> Result<usize, CliError> {
+pub fn probe(grid: &Path, points: &Path, out: &mut impl Write) -> Result<usize, CliError> {
     let grid = DistanceGrid::load(grid)?;
     let source_name = if is_stdio(points) {
         "standard input".to_string()
