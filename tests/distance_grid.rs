@@ -391,6 +391,28 @@ fn file_round_trip_and_refusals() {
     longer.extend_from_slice(b"junk");
     damaged("longer.grid", &longer, "trailing");
     damaged("empty.grid", b"", "truncated");
+    // Crafted files with a valid checksum: absurd counts, an out-of-range index. Refused, no panic.
+    let resealed = |mut data: Vec<u8>| {
+        let checksum = *blake3::hash(&data[48..]).as_bytes();
+        data[16..48].copy_from_slice(&checksum);
+        data
+    };
+    let mut counts = bytes.clone();
+    counts[176..184].copy_from_slice(&(1u64 << 62).to_le_bytes());
+    damaged(
+        "counts.grid",
+        &resealed(counts),
+        "inconsistent grid file (array sizes)",
+    );
+    let mut index = bytes.clone();
+    let vertices = u64::from_le_bytes(bytes[176..184].try_into().unwrap()) as usize;
+    let first_index = 208 + 24 * vertices;
+    index[first_index..first_index + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    damaged(
+        "index.grid",
+        &resealed(index),
+        "inconsistent grid file (triangle index)",
+    );
 }
 
 #[test]
@@ -415,6 +437,29 @@ fn same_grid_at_any_thread_count() {
 }
 
 #[test]
+fn a_huge_sparse_extent_is_refused_cleanly() {
+    // Two small triangles a thousand kilometres apart with millimetre cells: the band is tiny,
+    // but the grid's box would have ~10^27 cells, more than brick keys can number.
+    let v = [
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(0.01, 0.0, 0.0),
+        Vec3::new(0.0, 0.01, 0.0),
+        Vec3::new(1e6, 1e6, 1e6),
+        Vec3::new(1e6 + 0.01, 1e6, 1e6),
+        Vec3::new(1e6, 1e6 + 0.01, 1e6),
+    ];
+    let (mesh, _) = TriMesh::from_triangles(&v, &[[0, 1, 2], [3, 4, 5]]).unwrap();
+    let params = GridParams {
+        cell_size: 0.001,
+        band: 0.002,
+    };
+    let e = DistanceGrid::build(mesh, &params, &BuildOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cell size 0.001 m is too small"), "{e}");
+}
+
+#[test]
 fn over_the_memory_limit_is_refused() {
     let mesh = small_city();
     let params = GridParams {
@@ -429,4 +474,71 @@ fn over_the_memory_limit_is_refused() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("over --max-memory 64.0 MiB"), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, .. ProptestConfig::default() })]
+
+    /// The two facts the exactness proof (docs/formats.md) rests on, checked on random triangles
+    /// and cells: the maximum over a cell of the distance to a triangle is at a corner
+    /// (convexity), and `dist(c, f) − r` is a lower bound over the cell.
+    #[test]
+    fn distance_over_a_cell_is_bounded_by_corners_and_centre(
+        t in proptest::array::uniform3([-2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64]),
+        centre in [-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64],
+        s in 0.05..2.0f64,
+        samples in proptest::collection::vec([0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64], 64),
+    ) {
+        use floodsph::geometry::distance_squared_to_triangle as d2;
+        let t = t.map(Vec3::from);
+        let c = Vec3::from(centre);
+        let r = 0.5 * 3f64.sqrt() * s;
+        let corner_max = (0..8)
+            .map(|k| {
+                let o = Vec3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64);
+                d2(&(c + (o - Vec3::repeat(0.5)) * s), &t).sqrt()
+            })
+            .fold(0.0, f64::max);
+        let lower = d2(&c, &t).sqrt() - r;
+        for u in samples {
+            let p = c + (Vec3::from(u) - Vec3::repeat(0.5)) * s;
+            let d = d2(&p, &t).sqrt();
+            // 1e-12: rounding of the two evaluations.
+            prop_assert!(d <= corner_max + 1e-12);
+            prop_assert!(d >= lower - 1e-12);
+        }
+    }
+}
+
+/// Each of the three refusals: from the band volume, and during the build when the volume
+/// estimate passed but the candidates do not fit (limits just under the real size).
+#[test]
+fn memory_limit_is_enforced_whatever_the_estimate() {
+    let params = GridParams {
+        cell_size: 0.25,
+        band: 1.0,
+    };
+    let full = DistanceGrid::build(small_city(), &params, &BuildOptions::default())
+        .unwrap()
+        .0;
+    let needed = full.memory_bytes();
+    for fraction in [0.1, 0.5, 0.9, 0.99] {
+        let limit = (needed as f64 * fraction) as u64;
+        let options = BuildOptions {
+            max_memory: limit,
+            progress: None,
+        };
+        let e = DistanceGrid::build(small_city(), &params, &options)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("the grid would need") && e.contains("over --max-memory"),
+            "{e}"
+        );
+    }
+    let options = BuildOptions {
+        max_memory: 2 * needed,
+        progress: None,
+    };
+    assert!(DistanceGrid::build(small_city(), &params, &options).is_ok());
 }

@@ -157,7 +157,7 @@ impl DistanceGrid {
             candidates: header.u64(),
         };
         debug_assert_eq!(header.at, HEADER_LEN);
-        let expected = HEADER_LEN as u64 + stated_payload;
+        let expected = (HEADER_LEN as u64).saturating_add(stated_payload);
         if (bytes.len() as u64) < expected {
             return Err(truncated(expected, bytes.len()));
         }
@@ -174,7 +174,7 @@ impl DistanceGrid {
         // From here on the bytes are what `save` wrote, unless crafted: the checks below keep
         // a crafted file from making a query index out of bounds.
         let corrupt = |what: &str| Err(format!("inconsistent grid file ({what})"));
-        if brick as usize != BRICK || payload_len(&counts) != stated_payload {
+        if brick as usize != BRICK || checked_payload_len(&counts) != Some(stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -216,7 +216,9 @@ impl DistanceGrid {
         if hash_parts(&vertices, &triangles) != mesh_hash {
             return corrupt("mesh hash");
         }
-        let total_bricks = super::brick_dims(dims).iter().product::<u64>();
+        let Some(total_bricks) = super::total_bricks(dims) else {
+            return corrupt("grid dimensions");
+        };
         if brick_keys.windows(2).any(|w| w[0] >= w[1])
             || brick_keys.last().is_some_and(|&k| k >= total_bricks)
         {
@@ -231,14 +233,18 @@ impl DistanceGrid {
         if candidates.iter().any(|&f| f as usize >= nf) {
             return corrupt("candidate face");
         }
+        let mesh = TriMesh {
+            vertices,
+            triangles,
+        };
+        let (corners, boxes) = super::face_corners(&mesh);
         Ok(DistanceGrid {
+            corners,
+            boxes,
             params,
             origin,
             dims,
-            mesh: TriMesh {
-                vertices,
-                triangles,
-            },
+            mesh,
             mesh_hash,
             normals: Pseudonormals { face, edge, vertex },
             brick_keys,
@@ -259,16 +265,20 @@ struct Counts {
     candidates: u64,
 }
 
-/// Bytes of the arrays after the header.
+/// Bytes of the arrays after the header (`None` if a crafted count overflows).
+fn checked_payload_len(c: &Counts) -> Option<u64> {
+    let parts = [
+        c.vertices.checked_mul(48)?,
+        c.faces.checked_mul(12 + 24 + 72)?,
+        c.bricks.checked_mul(8 + 4 * BRICK_CELLS as u64)?,
+        4,
+        c.candidates.checked_mul(4)?,
+    ];
+    parts.iter().try_fold(0u64, |sum, &p| sum.checked_add(p))
+}
+
 fn payload_len(c: &Counts) -> u64 {
-    c.vertices * 24
-        + c.faces * 12
-        + c.faces * 24
-        + c.faces * 72
-        + c.vertices * 24
-        + c.bricks * 8
-        + (c.bricks * BRICK_CELLS as u64 + 1) * 4
-        + c.candidates * 4
+    checked_payload_len(c).expect("counts of an in-memory grid fit")
 }
 
 fn vec3s<'a, I: IntoIterator<Item = &'a Vec3>>(v: I) -> impl Iterator<Item = f64> + use<'a, I> {

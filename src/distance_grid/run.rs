@@ -11,7 +11,7 @@ use crate::geometry::Vec3;
 use crate::mesh::{load_obj, ObjOptions};
 use crate::progress::Progress;
 use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A validated `preprocess MESH -o GRID` invocation.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +46,20 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
         origin(config.cell_size_given, "default: h/2"),
         config.support_radius
     ));
+    // Fail before the expensive part if the output cannot be written there.
+    if !is_stdio(&config.output) {
+        let parent = match config.output.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !parent.is_dir() {
+            return Err(CliError::bad_input(format!(
+                "-o {}: directory {} does not exist",
+                config.output.display(),
+                parent.display()
+            )));
+        }
+    }
     let loaded = load_obj(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
     let progress = Progress::new(100, "%", config.quiet);
@@ -84,7 +98,7 @@ pub const PROBE_HEADER: &str = "x,y,z,distance,signed_distance,nx,ny,nz,face";
 
 /// Answers every point of `points` (CSV `x,y,z`, header optional, `-` for stdin) from the grid
 /// file, one CSV row each on `out`. Returns the number of points.
-pub fn probe(grid: &PathBuf, points: &PathBuf, out: &mut impl Write) -> Result<usize, CliError> {
+pub fn probe(grid: &Path, points: &Path, out: &mut impl Write) -> Result<usize, CliError> {
     let grid = DistanceGrid::load(grid)?;
     let source_name = if is_stdio(points) {
         "standard input".to_string()
@@ -117,8 +131,8 @@ pub fn probe(grid: &PathBuf, points: &PathBuf, out: &mut impl Write) -> Result<u
             Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
                 Vec3::new(v[0], v[1], v[2])
             }
-            // A header is allowed as the first line.
-            None if n == 0 && count == 0 => continue,
+            // A header (no field a number) is allowed as the first line.
+            None if n == 0 && fields.iter().all(|f| f.parse::<f64>().is_err()) => continue,
             _ => {
                 return Err(GridError::Points {
                     source_name,
@@ -172,7 +186,7 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
         _ => f64::NAN,
     };
     let value: f64 = number.parse().unwrap_or(f64::NAN) * factor;
-    if value.is_finite() && value >= 1.0 && value < 1.8e19 {
+    if (1.0..1.8e19).contains(&value) {
         Ok(value as u64)
     } else {
         Err(format!(

@@ -32,9 +32,9 @@
 pub mod density_field;
 pub mod extract;
 pub mod fitting;
+pub mod run;
 pub mod smoothing;
 pub mod weld;
-pub mod run;
 
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::{SurfaceField, Vec3};

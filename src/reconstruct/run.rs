@@ -66,7 +66,11 @@ impl ReconstructSummary {
             self.particles,
             self.triangles,
             seconds,
-            if seconds > 0.0 { self.particles as f64 / seconds / 1e6 } else { 0.0 }
+            if seconds > 0.0 {
+                self.particles as f64 / seconds / 1e6
+            } else {
+                0.0
+            }
         )
     }
 }
@@ -96,7 +100,11 @@ pub enum ReconstructRunError {
     #[error("{}: several frames need a directory as output, not a file", path.display())]
     OutputNotDirectory { path: PathBuf },
     #[error("{}: no frames in {first}..={last}", path.display())]
-    EmptySelection { path: PathBuf, first: u32, last: u32 },
+    EmptySelection {
+        path: PathBuf,
+        first: u32,
+        last: u32,
+    },
     #[error("reading standard input")]
     Stdin(#[source] std::io::Error),
     #[error("creating {}", path.display())]
