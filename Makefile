@@ -42,8 +42,14 @@ check:
 	$(CARGO) clippy --release --all-targets -- -D warnings
 	$(MAKE) test
 
+# The whole pipeline on the default scene (the city flood), then where to look.
 demo: build
-	$(MAKE) -f pipelines/city.mk
+	$(MAKE) --no-print-directory -f pipelines/city.mk
+	@echo
+	@echo "demo: COLLADA files of the city flood, one per frame: out/city/dae/frame_NNNNNN.dae"
+	@echo "      (particles: out/city/frames/*.parquet, surfaces: out/city/surfaces/*.ply)"
+	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
+	@echo "      or headless: make preview"
 
 bench: build
 	$(CARGO) bench

@@ -32,3 +32,21 @@ $(GRID): $(MESH) $(GRID_PARAMS)
 	@mkdir -p $(OUT)
 	$(BIN)/preprocess $(MESH) -o $@ --cell-size $(GRID_CELL_SIZE) --band $(GRID_BAND) \
 	  --up-axis $(MESH_UP_AXIS) --scale $(MESH_SCALE)
+
+# Each stage's directory gets a dot-file stamp once it is complete (pyarrow and the later stages
+# ignore dot-files); a failed run removes it first, so Make retries.
+$(FRAMES)/.complete: $(SCENE) $(GRID) $(MESH)
+	@rm -f $@
+	$(BIN)/simulate $(SCENE) --grid $(GRID) -o $(FRAMES)
+	@touch $@
+
+$(SURFACES)/.complete: $(FRAMES)/.complete $(GRID)
+	@rm -f $@
+	$(BIN)/reconstruct $(FRAMES) --all --grid $(GRID) -o $(SURFACES)
+	@touch $@
+
+$(DAE)/.complete: $(SURFACES)/.complete $(MESH)
+	@rm -f $@
+	$(BIN)/export --frames $(SURFACES) --model $(MESH) --model-up-axis $(MESH_UP_AXIS) \
+	  --model-scale $(MESH_SCALE) -o $(DAE)
+	@touch $@

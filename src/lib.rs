@@ -16,6 +16,7 @@ pub mod collada;
 pub mod collision;
 pub mod distance_grid;
 pub mod eos;
+pub mod export;
 pub mod frames;
 pub mod geometry;
 pub mod kernels;

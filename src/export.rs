@@ -1,0 +1,212 @@
+//! The `export` stage: water surfaces (PLY) and the model (OBJ) into COLLADA documents for
+//! Blender and 3ds Max (METHOD.md section 4, last point).
+//!
+//! Why it exists: the writer in [`crate::collada`] knows the format; this module knows the
+//! stage: the model is loaded once (OBJ, rotated into the Z-up world like everywhere else) and
+//! given area-weighted vertex normals, each surface is read, and each document is written
+//! atomically, `frame_NNNNNN.dae` per `surface_NNNNNN.ply` for a mesh-sequence import, or one
+//! file. An empty water mesh is allowed (the document then holds the model alone).
+
+use crate::atomic_file::{is_stdio, write_atomically};
+use crate::cli::{Classify, ExitKind};
+use crate::collada::{surface_from_model, write_collada, ColladaError, ColladaOptions};
+use crate::mesh::{load_obj, MeshError, ObjOptions};
+use crate::ply::{self, PlyError};
+use crate::progress::Progress;
+use crate::surface_mesh::SurfaceMesh;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// A validated `export` invocation.
+#[derive(Clone, Debug)]
+pub struct ExportConfig {
+    pub input: ExportInput,
+    /// The model mesh (OBJ) and how to bring it into the world.
+    pub model: Option<(PathBuf, ObjOptions)>,
+    /// A `.dae` file (or `-`) for one surface; a directory for a sequence.
+    pub output: PathBuf,
+    pub collada: ColladaOptions,
+    pub quiet: bool,
+}
+
+/// What to export.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ExportInput {
+    /// One surface PLY (`-`: standard input); `None`: the model alone.
+    Surface(Option<PathBuf>),
+    /// Every `surface_NNNNNN.ply` of a directory (from `reconstruct`).
+    Sequence(PathBuf),
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExportSummary {
+    pub documents: usize,
+    pub triangles: usize,
+    pub bytes: u64,
+    pub wall_time: Duration,
+}
+
+impl ExportSummary {
+    pub fn line(&self) -> String {
+        let seconds = self.wall_time.as_secs_f64();
+        format!(
+            "export: {} documents, {} triangles, {:.1} MB, {:.2} s wall",
+            self.documents,
+            self.triangles,
+            self.bytes as f64 / 1e6,
+            seconds
+        )
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("model {}", path.display())]
+    Model {
+        path: PathBuf,
+        #[source]
+        source: MeshError,
+    },
+    #[error("model {}", path.display())]
+    ModelNormals {
+        path: PathBuf,
+        #[source]
+        source: ColladaError,
+    },
+    #[error(transparent)]
+    Ply(#[from] PlyError),
+    #[error("{}", path.display())]
+    Collada {
+        path: PathBuf,
+        #[source]
+        source: ColladaError,
+    },
+    #[error("{}: no surface_NNNNNN.ply files (made by `reconstruct ... -o DIR`)", path.display())]
+    EmptySequence { path: PathBuf },
+    #[error("{}: a sequence needs a directory as output", path.display())]
+    OutputNotDirectory { path: PathBuf },
+    #[error("{}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl Classify for ExportError {
+    fn exit_kind(&self) -> ExitKind {
+        match self {
+            ExportError::Model { source, .. } => source.exit_kind(),
+            ExportError::ModelNormals { source, .. } | ExportError::Collada { source, .. } => {
+                source.exit_kind()
+            }
+            ExportError::Ply(e) => e.exit_kind(),
+            ExportError::Io { source, .. } => source.exit_kind(),
+            ExportError::EmptySequence { .. } | ExportError::OutputNotDirectory { .. } => {
+                ExitKind::BadInput
+            }
+        }
+    }
+}
+
+/// The frame number of a `surface_NNNNNN.ply` name.
+fn surface_frame(name: &str) -> Option<u32> {
+    let digits = name.strip_prefix("surface_")?.strip_suffix(".ply")?;
+    (digits.len() >= 6 && digits.bytes().all(|b| b.is_ascii_digit()))
+        .then(|| digits.parse().ok())
+        .flatten()
+}
+
+/// The document name for frame `frame` of a sequence.
+pub fn document_file_name(frame: u32) -> String {
+    format!("frame_{frame:06}.dae")
+}
+
+/// Runs the export.
+pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
+    let started = std::time::Instant::now();
+    let model = match &config.model {
+        Some((path, options)) => {
+            let loaded = load_obj(path, options).map_err(|source| ExportError::Model {
+                path: path.clone(),
+                source,
+            })?;
+            let mesh = surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles)
+                .map_err(|source| ExportError::ModelNormals {
+                    path: path.clone(),
+                    source,
+                })?;
+            Some(mesh)
+        }
+        None => None,
+    };
+    let jobs: Vec<(Option<PathBuf>, PathBuf)> = match &config.input {
+        ExportInput::Surface(surface) => vec![(surface.clone(), config.output.clone())],
+        ExportInput::Sequence(dir) => sequence(dir, &config.output)?,
+    };
+    // Read every surface before writing anything: a malformed one fails the run cleanly.
+    let surfaces: Vec<Option<SurfaceMesh>> = jobs
+        .iter()
+        .map(|(input, _)| input.as_deref().map(ply::read_ply).transpose())
+        .collect::<Result<_, _>>()?;
+    if let ExportInput::Sequence(_) = config.input {
+        std::fs::create_dir_all(&config.output).map_err(|source| ExportError::Io {
+            path: config.output.clone(),
+            source,
+        })?;
+    }
+    let progress = Progress::new(jobs.len() as u64, "documents", config.quiet);
+    let mut summary = ExportSummary::default();
+    for ((_, target), water) in jobs.iter().zip(&surfaces) {
+        let collada_error = |source| ExportError::Collada {
+            path: target.clone(),
+            source,
+        };
+        write_atomically(target, |file| {
+            write_collada(file, water.as_ref(), model.as_ref(), &config.collada)
+        })
+        .map_err(collada_error)?;
+        summary.documents += 1;
+        summary.triangles += water.as_ref().map_or(0, |w| w.triangles.len());
+        if !is_stdio(target) {
+            summary.bytes += std::fs::metadata(target).map_or(0, |m| m.len());
+        }
+        progress.inc(1);
+    }
+    summary.wall_time = started.elapsed();
+    progress.finish(summary.line());
+    Ok(summary)
+}
+
+/// The (surface, document) pairs of a sequence directory, in frame order.
+fn sequence(dir: &Path, output: &Path) -> Result<Vec<(Option<PathBuf>, PathBuf)>, ExportError> {
+    if is_stdio(output) || output.is_file() {
+        return Err(ExportError::OutputNotDirectory {
+            path: output.to_path_buf(),
+        });
+    }
+    let entries = std::fs::read_dir(dir).map_err(|source| ExportError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut frames = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|source| ExportError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        if let Some(frame) = entry.file_name().to_str().and_then(surface_frame) {
+            frames.push((frame, entry.path()));
+        }
+    }
+    if frames.is_empty() {
+        return Err(ExportError::EmptySequence {
+            path: dir.to_path_buf(),
+        });
+    }
+    frames.sort();
+    Ok(frames
+        .into_iter()
+        .map(|(frame, path)| (Some(path), output.join(document_file_name(frame))))
+        .collect())
+}
