@@ -3,11 +3,13 @@
 
 mod common;
 
+use floodsph::collision::FluidSide;
+use floodsph::eos::EquationOfState;
 use floodsph::geometry::Vec3;
-use floodsph::scene::{
-    CollisionMethod, Column, EquationOfState, FluidSide, NeighbourMethod, Scene, TimeStepping,
-    UpAxis,
-};
+use floodsph::kernels::Kernels;
+use floodsph::mesh::UpAxis;
+use floodsph::scene::{CollisionMethod, Column, Scene};
+use floodsph::solver::{particle_mass_for_spacing, NeighbourMethod, TimeStepping};
 use std::path::{Path, PathBuf};
 
 fn fixture(name: &str) -> PathBuf {
@@ -29,7 +31,10 @@ fn dam_break_gets_the_documented_defaults() {
     assert!(close(scene.frame_time(30), 1.0));
     let p = &scene.physics;
     assert_eq!(p.rest_density, 1000.0);
-    assert!(close(p.particle_mass, 1000.0 * 0.05f64.powi(3)));
+    assert_eq!(
+        p.particle_mass,
+        particle_mass_for_spacing(1000.0, 0.05, 0.1)
+    );
     assert!(close(p.support_radius, 0.1), "2 × spacing");
     assert_eq!(p.viscosity, 1.0e-3);
     assert_eq!(p.artificial_viscosity, 0.05);
@@ -70,7 +75,10 @@ fn tank_sets_every_key() {
     assert_eq!(scene.fluid.len(), 2);
     let p = &scene.physics;
     assert_eq!(p.rest_density, 998.2);
-    assert!(close(p.particle_mass, 998.2 * 0.02f64.powi(3)));
+    assert_eq!(
+        p.particle_mass,
+        particle_mass_for_spacing(998.2, 0.02, 0.045)
+    );
     assert_eq!(p.support_radius, 0.045);
     assert_eq!(p.viscosity, 0.002);
     assert_eq!(p.artificial_viscosity, 0.08);
@@ -88,7 +96,6 @@ fn tank_sets_every_key() {
     assert_eq!(model.scale, 1.0);
     assert_eq!(model.fluid_side, FluidSide::Inside);
     assert_eq!(model.grid, Path::new("cache/box_tank.grid"));
-    assert_eq!((model.grid_cell_size, model.grid_band), (0.01, 0.1));
     let collision = scene.collision.unwrap();
     assert_eq!(collision.method, CollisionMethod::Intersection);
     assert_eq!(
@@ -131,12 +138,10 @@ fn model_defaults_follow_the_support_radius() {
     let h = scene.physics.support_radius;
     assert_eq!(model.up_axis, UpAxis::Y, "the OBJ convention by default");
     assert_eq!(model.grid, Path::new("city.grid"));
-    assert!(close(model.grid_cell_size, h / 2.0));
     let collision = scene.collision.unwrap();
     assert_eq!(collision.method, CollisionMethod::Distance);
     assert_eq!(collision.restitution, 0.45);
     assert!(close(collision.distance, h));
-    assert!(close(model.grid_band, 2.0 * h));
     // Spring stiffness 2 g (1 + H/h) / d, H the column height (0.6 m in dam_break.toml).
     assert!(close(collision.push_out, 2.0 * 9.81 * (1.0 + 0.6 / h) / h));
     assert_eq!(scene.grid_path().unwrap(), dir.path().join("city.grid"));
@@ -157,25 +162,81 @@ fn dam_break_lattice_fills_the_block_cell_centred() {
     );
     let last = positions.last().unwrap();
     assert!((last - Vec3::new(0.5 - s / 2.0, 1.0 - s / 2.0, 0.6 - s / 2.0)).norm() < 1e-12);
-    // The lattice's mass gives the rest density over the block's volume.
-    let mass = positions.len() as f64 * scene.particle_mass();
-    assert!(close(mass, 1000.0 * 0.5 * 1.0 * 0.6));
+}
+
+/// A cube of `layers`³ lattice sites at `spacing` (from the scene loader) with `ratio` × spacing
+/// as support radius and a non-round rest density.
+fn cube_scene(layers: u32, spacing: f64, ratio: f64) -> Scene {
+    let side = f64::from(layers) * spacing;
+    let text = format!(
+        "[simulation]\nduration = 1\nfps = 10\nparticle_spacing = {spacing}\n\
+         [domain]\nmin = [-1.0, -1.0, -1.0]\nmax = [2.0, 2.0, 2.0]\n\
+         [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [{side}, {side}, {side}]\n\
+         [physics]\nrest_density = 998.2\nsupport_radius = {}\n",
+        ratio * spacing
+    );
+    Scene::parse(&text, Path::new("cube.toml")).unwrap()
+}
+
+#[test]
+fn particle_mass_gives_the_rest_density_inside_the_lattice() {
+    // 15 layers: the centre site is 7 spacings from the outermost sites, farther than any h
+    // below, so its density sum sees the full (infinite-lattice) support.
+    let s = 0.05;
+    for ratio in [1.5, 2.0, 2.5, 3.0, 4.0] {
+        let scene = cube_scene(15, s, ratio);
+        let positions = scene.fluid_positions();
+        let centre = Vec3::repeat(7.5 * s);
+        let i = positions
+            .iter()
+            .position(|p| (p - centre).norm() < 1e-9)
+            .expect("a site at the centre");
+        // Eq 4 by brute force over every particle of the block, the particle itself included.
+        let h = scene.physics.support_radius;
+        let kernels = Kernels::new(h);
+        let density: f64 = positions
+            .iter()
+            .map(|p| (p - positions[i]).norm_squared())
+            .filter(|&r_sq| r_sq < h * h)
+            .map(|r_sq| scene.particle_mass() * kernels.poly6(r_sq))
+            .sum();
+        // The loader's lattice sum and this one add the same ≤ 729 positive terms in another
+        // order: they agree to round-off, ~1e-15 relative; 1e-12 leaves room and still catches
+        // any missing or extra neighbour (the smallest nonzero term here is 6e-6 of the sum).
+        let rho0 = scene.physics.rest_density;
+        assert!(
+            (density - rho0).abs() <= 1e-12 * rho0,
+            "h = {ratio} s: density {density} vs rest density {rho0}"
+        );
+    }
+    // The calibration is not a no-op: at h = 2 s the uncalibrated mass ρ0 s³ is larger by the
+    // poly6 lattice sum s³ Σ W = 1.00977516689 (computed independently, in Python, over the
+    // integer points closer than 2), i.e. the box dam break's frame-0 median of 1009.8 kg/m³.
+    let scene = cube_scene(15, s, 2.0);
+    let uncalibrated = scene.physics.rest_density * s.powi(3);
+    let ratio = uncalibrated / scene.particle_mass();
+    assert!((ratio - 1.00977516689).abs() < 1e-10, "{ratio}");
 }
 
 #[test]
 fn overlapping_blocks_share_their_sites_once() {
     let scene = Scene::load(fixture("tank.toml")).unwrap();
     let positions = scene.fluid_positions();
-    // Independent count: every lattice site of the domain, kept when its centre is inside a
-    // block (half-open boxes).
+    // Independent count: every site of the lattice anchored at the first block's min corner,
+    // over the whole domain, kept when its centre is inside a block (half-open boxes).
     let s = scene.particle_spacing;
-    let n = |a: usize| ((scene.domain.max[a] - scene.domain.min[a]) / s).round() as i64;
+    let origin = scene.fluid[0].min;
+    let range = |a: usize| {
+        let low = ((scene.domain.min[a] - origin[a]) / s).floor() as i64;
+        let high = ((scene.domain.max[a] - origin[a]) / s).ceil() as i64;
+        low..high
+    };
     let mut expected = 0;
-    for k in 0..n(2) {
-        for j in 0..n(1) {
-            for i in 0..n(0) {
+    for k in range(2) {
+        for j in range(1) {
+            for i in range(0) {
                 let c = [i, j, k].map(|v| v as f64 + 0.5);
-                let p: Vec<f64> = (0..3).map(|a| scene.domain.min[a] + c[a] * s).collect();
+                let p: Vec<f64> = (0..3).map(|a| origin[a] + c[a] * s).collect();
                 let inside = scene
                     .fluid
                     .iter()
@@ -193,7 +254,7 @@ fn overlapping_blocks_share_their_sites_once() {
     // No duplicates: every pair of positions is at least a spacing apart on the lattice.
     let mut keys: Vec<[i64; 3]> = positions
         .iter()
-        .map(|p| [0, 1, 2].map(|a| ((p[a] - scene.domain.min[a]) / s - 0.5).round() as i64))
+        .map(|p| [0, 1, 2].map(|a| ((p[a] - origin[a]) / s - 0.5).round() as i64))
         .collect();
     keys.sort();
     keys.dedup();
@@ -213,6 +274,9 @@ fn json_round_trip_and_hash() {
     assert_eq!(value["neighbour_search"], "hash");
     assert_eq!(value["physics"]["equation_of_state"]["kind"], "linear");
     assert_eq!(value["model"]["fluid_side"], "inside");
+    assert_eq!(value["model"]["up_axis"], "z");
+    assert_eq!(value["time_stepping"]["method"], "fixed");
+    assert_eq!(value["physics"]["surface_tension"]["threshold"], 12.0);
     assert_eq!(
         value["model"]["mesh"], "meshes/box_tank.obj",
         "paths as written"
@@ -385,6 +449,11 @@ fn values_out_of_range_are_refused() {
         &["physics.support_radius: expected more than simulation.particle_spacing"],
     );
     check(
+        |t| t + "\n[physics]\nsupport_radius = 1.5\n",
+        "support_radius",
+        &["physics.support_radius: expected at most 20 × simulation.particle_spacing"],
+    );
+    check(
         |t| t.replace("fps = 30", "fps = 2000000"),
         "fps",
         &["simulation.fps", "at most 1000000 are written"],
@@ -414,11 +483,16 @@ fn collision_constants_are_checked() {
         message.contains(": collision.restitution: expected a number in [0, 1], got 1.5"),
         "{message}"
     );
-    let message = error_of(append(&format!("{model}grid_band = 0.01\n")));
-    assert!(
-        message.contains("model.grid_band: expected at least collision.distance"),
-        "{message}"
-    );
+    // The grid records its own cell size and band (the pipelines keep them in grid.mk; simulate
+    // checks the band against collision.distance when it loads the grid): not scene keys.
+    for key in ["grid_band = 0.01", "grid_cell_size = 0.02"] {
+        let message = error_of(append(&format!("{model}{key}\n")));
+        let name = key.split(' ').next().unwrap();
+        assert!(
+            message.contains(&format!("model.{name}: unknown field `{name}`")),
+            "{message}"
+        );
+    }
     let message = error_of(append("[collision]\nrestitution = 0.5\n"));
     assert!(
         message.contains("collision: the scene has no [model]"),
@@ -580,6 +654,12 @@ fn the_commented_scene_of_the_docs_is_valid() {
         other => panic!("{other:?}"),
     }
     let collision = scene.collision.unwrap();
-    assert!((collision.push_out - (9.81 / h).sqrt()).abs() < 0.05);
+    // Spring stiffness 2 |g| (1 + H/h) / d with H = 1.2 m, d = h; the text rounds it to 0.1.
+    let push_out = 2.0 * 9.81 * (1.0 + 1.2 / h) / collision.distance;
+    assert!(
+        (collision.push_out - push_out).abs() < 0.05,
+        "{} vs {push_out}",
+        collision.push_out
+    );
     assert!((scene.physics.surface_tension.unwrap().threshold - 0.5 / h).abs() < 1e-9);
 }

@@ -40,8 +40,10 @@ pub use distance::{DistanceCollider, DistanceConfig};
 pub use domain::DomainBox;
 pub use intersection::{IntersectionCollider, IntersectionConfig};
 
-/// Where the fluid is with respect to the model's outward face normals.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+/// Where the fluid is with respect to the model's outward face normals (scene names:
+/// `"outside"`, `"inside"`).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum FluidSide {
     /// Fluid where the outward normals point (obstacles: a city, its ground plane).
     Outside,

@@ -9,12 +9,12 @@
 
 use super::{MeshError, TriMesh};
 use crate::geometry::Vec3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 /// Which axis of the file points up.
-#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// Y up (the OBJ convention): rotated into the Z-up world.

@@ -9,12 +9,23 @@
 //! holds every value the run uses, and [`Scene::to_json`] records exactly that in the Parquet
 //! metadata; [`Scene::hash`] (blake3 of that JSON) ties checkpoints to their scene.
 //!
-//! Physics (METHOD.md section 1): `particle_mass = rest_density × particle_spacing³`, the
-//! equations of state of Eq 13 (`linear`) and Tait, the surface tension of Eqs 16-17, the
-//! collision constants of Eqs 19-20 (section 3).
+//! Physics (METHOD.md section 1): the particle mass is calibrated on the initial lattice,
+//! `particle_mass = rest_density / Σ_j W_poly6(|x_i − x_j|, h)` summed over the infinite cubic
+//! lattice of pitch `particle_spacing` around one site, itself included
+//! ([`crate::solver::particle_mass_for_spacing`]), so that a particle inside the lattice at rest
+//! has exactly the rest density under Eq 4 (`ρ0 s³` would start it 1 % over density at
+//! `h = 2 s`, a spurious Tait pressure larger than the hydrostatic one). Also the equations of
+//! state of Eq 13 (`linear`) and Tait, the surface tension of Eqs 16-17, the collision
+//! constants of Eqs 19-20 (section 3).
+//!
+//! The named choices are the library's own types ([`EquationOfState`], [`TimeStepping`],
+//! [`NeighbourMethod`], [`SurfaceTension`], [`UpAxis`], [`FluidSide`]), serialised with the
+//! scene file's names, so the run uses exactly what the scene records.
 //!
 //! What it does not do: it does not read the mesh or the grid (it only checks that the mesh
-//! exists), and it does not convert into the solver's types (the solver owns `From<&Scene>`).
+//! exists), and it does not hold the grid's cell size and band: the grid file records those, the
+//! pipelines keep them beside the mesh (`scenes/*/grid.mk`), and `simulate` checks at load that
+//! the band covers `collision.distance`.
 
 mod error;
 mod lattice;
@@ -26,7 +37,11 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use crate::collision::FluidSide;
+use crate::eos::EquationOfState;
 use crate::geometry::Vec3;
+use crate::mesh::UpAxis;
+use crate::solver::{NeighbourMethod, SurfaceTension, TimeStepping};
 
 pub use error::SceneError;
 
@@ -89,7 +104,8 @@ impl Aabb {
 pub struct Physics {
     /// ρ0, kg/m³.
     pub rest_density: f64,
-    /// m = ρ0 × spacing³, kg (derived, never read from the scene file).
+    /// m, kg: `ρ0 / Σ_j W_poly6` over the initial lattice (derived, never read from the scene
+    /// file; see the module doc).
     pub particle_mass: f64,
     /// h, m: neighbours are closer than h.
     pub support_radius: f64,
@@ -104,59 +120,6 @@ pub struct Physics {
     pub surface_tension: Option<SurfaceTension>,
 }
 
-/// Pressure from density.
-#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum EquationOfState {
-    /// Eq 13: `p = k (ρ − ρ0)`; `stiffness` k in Pa·m³/kg = m²/s².
-    Linear { stiffness: f64 },
-    /// Tait: `p = ρ0 c² / γ ((ρ/ρ0)^γ − 1)`; `speed_of_sound` c in m/s.
-    Tait { speed_of_sound: f64, gamma: f64 },
-}
-
-/// Surface tension (Eqs 16-17).
-#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SurfaceTension {
-    /// σ, N/m.
-    pub coefficient: f64,
-    /// The force acts where `|n| = |∇c_s|` exceeds this, 1/m.
-    pub threshold: f64,
-}
-
-/// How the time step is chosen.
-#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "method", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum TimeStepping {
-    /// A constant step `dt`, s.
-    Fixed { dt: f64 },
-    /// `dt = min(cfl · h / (c + |v|max), force_factor · sqrt(h / |a|max), max_dt)`.
-    Adaptive {
-        cfl: f64,
-        force_factor: f64,
-        max_dt: f64,
-    },
-}
-
-/// The axis that is "up" in the mesh file.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum UpAxis {
-    /// The OBJ convention; rotated to Z-up on load.
-    Y,
-    Z,
-}
-
-/// Which side of the model's surface the fluid is on.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FluidSide {
-    /// The fluid flows around the model (a city, a pillar).
-    Outside,
-    /// The model contains the fluid (a tank).
-    Inside,
-}
-
 /// The static obstacle mesh and its nearest-face grid (METHOD.md section 3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -167,12 +130,9 @@ pub struct Model {
     /// Factor from mesh units to metres.
     pub scale: f64,
     pub fluid_side: FluidSide,
-    /// The nearest-face grid file made by `preprocess`, as written (or derived from `mesh`).
+    /// The nearest-face grid file made by `preprocess`, as written (or derived from `mesh`);
+    /// it records its own cell size and band.
     pub grid: PathBuf,
-    /// Edge of a grid cell, m.
-    pub grid_cell_size: f64,
-    /// Cells farther than this from the surface hold no face, m.
-    pub grid_band: f64,
 }
 
 /// How particles are kept out of the model.
@@ -196,23 +156,6 @@ pub struct Collision {
     pub push_out: f64,
     /// d, m: the distance method acts closer than this.
     pub distance: f64,
-}
-
-/// The neighbour search (METHOD.md section 2).
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum NeighbourMethod {
-    /// Sorted 64-bit cell keys (the paper's method).
-    #[serde(rename = "cell-index")]
-    CellIndex,
-    /// Cells addressed through a hash table.
-    #[serde(rename = "hash")]
-    SpatialHash,
-    /// A dense uniform grid of cells of size h.
-    #[serde(rename = "grid")]
-    UniformGrid,
-    /// Every pair tested (N², the reference).
-    #[serde(rename = "all-pairs")]
-    AllPairs,
 }
 
 /// A column of the Parquet frames (`docs/frames.md`).
@@ -367,14 +310,15 @@ impl Scene {
         SceneHash(*blake3::hash(self.to_json().as_bytes()).as_bytes())
     }
 
-    /// m = ρ0 × spacing³, kg.
+    /// m, kg (calibrated on the lattice: see the module doc).
     pub fn particle_mass(&self) -> f64 {
         self.physics.particle_mass
     }
 
     /// The initial particle positions: a cubic lattice of pitch `particle_spacing` anchored at
-    /// the first fluid block's `min` corner (cell-centred: a block `[0, L]` holds `L / spacing` layers), each block
-    /// filled with the lattice sites whose centres lie inside it. A site shared by overlapping
+    /// the first fluid block's `min` corner (cell-centred: a block `[0, L]` holds
+    /// `L / spacing` layers), each block filled with the lattice sites whose centres lie inside
+    /// it. A site shared by overlapping
     /// blocks is kept once, by the first block listing it. Order: block by block, x fastest,
     /// then y, then z; the index is the particle's id.
     pub fn fluid_positions(&self) -> Vec<Vec3> {

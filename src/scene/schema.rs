@@ -15,7 +15,10 @@
 use serde::Deserialize;
 use std::path::PathBuf;
 
-use super::{CollisionMethod, Column, FluidSide, NeighbourMethod, UpAxis};
+use super::{CollisionMethod, Column};
+use crate::collision::FluidSide;
+use crate::mesh::UpAxis;
+use crate::neighbours::NeighbourMethod;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,8 +120,6 @@ pub(crate) struct ModelFile {
     pub scale: Option<f64>,
     pub fluid_side: FluidSide,
     pub grid: Option<PathBuf>,
-    pub grid_cell_size: Option<f64>,
-    pub grid_band: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -13,7 +13,8 @@
 //! - collision distance d = h (METHOD.md section 3), c_R = 0.45, push-out spring
 //!   c = 2 |g| (1 + H/h) / d in 1/s² (it holds the bottom layer of a column of height H off the
 //!   floor against gravity and the column's pressure: see src/collision/distance.rs);
-//! - grid cell = h / 2, grid band = 2 d.
+//! - the particle mass calibrated on the initial lattice
+//!   ([`crate::solver::particle_mass_for_spacing`]: a particle inside it starts at exactly ρ0).
 //!
 //! Each check names the full dotted key and what was expected, on one line.
 
@@ -25,16 +26,23 @@ use super::schema::{
     TimeSteppingFile, TimeSteppingKind,
 };
 use super::{
-    frame_count, lattice, Aabb, Collision, CollisionMethod, Column, EquationOfState, Model,
-    NeighbourMethod, Output, Physics, Scene, SceneError, SurfaceTension, TimeStepping, UpAxis,
-    MAX_FRAMES,
+    frame_count, lattice, Aabb, Collision, CollisionMethod, Column, Model, Output, Physics, Scene,
+    SceneError, MAX_FRAMES,
 };
+use crate::eos::EquationOfState;
+use crate::mesh::UpAxis;
+use crate::solver::{particle_mass_for_spacing, NeighbourMethod, SurfaceTension, TimeStepping};
 
 /// Water at 20 °C.
 const WATER_DENSITY: f64 = 1000.0;
 const WATER_VISCOSITY: f64 = 1.0e-3;
 const WATER_SURFACE_TENSION: f64 = 0.0728;
 const STANDARD_GRAVITY: f64 = 9.81;
+
+/// The largest support radius, in particle spacings: a particle then has about
+/// 4/3 π 20³ ≈ 33 500 neighbours, far beyond any useful SPH resolution (2 to 4 spacings are
+/// usual), and the lattice mass sum already takes 41³ kernel evaluations.
+const MAX_SUPPORT_RATIO: f64 = 20.0;
 
 pub(crate) fn parse(text: &str, file: &Path) -> Result<Scene> {
     let raw: SceneFile = toml::from_str(text).map_err(|error| {
@@ -220,7 +228,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
     let (model, collision) = match raw.model {
         Some(model) => {
             let collision = resolve_collision(&raw.collision, check, &physics, &fluid)?;
-            let model = resolve_model(model, check, &directory, &physics, &collision)?;
+            let model = resolve_model(model, check, &directory)?;
             (Some(model), Some(collision))
         }
         None => {
@@ -305,6 +313,15 @@ fn resolve_physics(
             ),
         ));
     }
+    if support_radius > MAX_SUPPORT_RATIO * spacing {
+        return Err(check.fail(
+            "physics.support_radius",
+            format!(
+                "expected at most {MAX_SUPPORT_RATIO} × simulation.particle_spacing                  ({} m), got {support_radius} m: each particle would have tens of thousands of                  neighbours",
+                MAX_SUPPORT_RATIO * spacing
+            ),
+        ));
+    }
     let viscosity = match raw.viscosity {
         Some(value) => check.non_negative("physics.viscosity", value, "Pa·s")?,
         None => WATER_VISCOSITY,
@@ -346,7 +363,7 @@ fn resolve_physics(
     };
     Ok(Physics {
         rest_density,
-        particle_mass: rest_density * spacing * spacing * spacing,
+        particle_mass: particle_mass_for_spacing(rest_density, spacing, support_radius),
         support_radius,
         viscosity,
         artificial_viscosity,
@@ -504,13 +521,7 @@ fn magnitude(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-fn resolve_model(
-    raw: ModelFile,
-    check: &Checker<'_>,
-    directory: &Path,
-    physics: &Physics,
-    collision: &Collision,
-) -> Result<Model> {
+fn resolve_model(raw: ModelFile, check: &Checker<'_>, directory: &Path) -> Result<Model> {
     let resolved = directory.join(&raw.mesh);
     if !resolved.is_file() {
         return Err(check.fail(
@@ -525,24 +536,6 @@ fn resolve_model(
         Some(value) => check.positive("model.scale", value, "metres per mesh unit")?,
         None => 1.0,
     };
-    let grid_cell_size = match raw.grid_cell_size {
-        Some(value) => check.positive("model.grid_cell_size", value, "m")?,
-        None => physics.support_radius / 2.0,
-    };
-    let grid_band = match raw.grid_band {
-        Some(value) => check.positive("model.grid_band", value, "m")?,
-        None => 2.0 * collision.distance,
-    };
-    if grid_band < collision.distance {
-        return Err(check.fail(
-            "model.grid_band",
-            format!(
-                "expected at least collision.distance ({} m), got {grid_band} m: particles \
-                 within the collision distance would find no face",
-                collision.distance
-            ),
-        ));
-    }
     let grid = raw.grid.unwrap_or_else(|| raw.mesh.with_extension("grid"));
     Ok(Model {
         mesh: raw.mesh,
@@ -550,8 +543,6 @@ fn resolve_model(
         scale,
         fluid_side: raw.fluid_side,
         grid,
-        grid_cell_size,
-        grid_band,
     })
 }
 

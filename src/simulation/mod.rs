@@ -158,13 +158,13 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     let domain = (scene.domain.min(), scene.domain.max());
     let mut solver = Solver::new(
         setup::fluid_parameters(scene),
-        setup::neighbour_method(scene),
+        scene.neighbour_search,
         domain.0,
         domain.1,
     )
     .map_err(SimulationError::Solver)?;
-    let stepping = setup::time_stepping(scene);
-    let speed_limit = setup::speed_of_sound(scene);
+    let stepping = scene.time_stepping;
+    let speed_limit = scene.physics.equation_of_state.speed_of_sound();
 
     let (mut particles, mut clock, mut writer) = if options.resume {
         let checkpoint = Checkpoint::load(&options.output, scene)?;

@@ -14,13 +14,14 @@ use crate::collision::{
 };
 use crate::distance_grid::DistanceGrid;
 use crate::geometry::Vec3;
-use crate::mesh::{load_obj, ObjOptions, UpAxis};
+use crate::mesh::{load_obj, ObjOptions};
 use crate::scene::{self, CollisionMethod, Scene};
-use crate::solver::{FluidParameters, NeighbourMethod, SurfaceTension, TimeStepping};
+use crate::solver::FluidParameters;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// The solver's view of the scene's physics.
+/// The solver's view of the scene's physics (the same values; the scene stores gravity as the
+/// array its file and JSON spell).
 pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
     let physics = &scene.physics;
     FluidParameters {
@@ -29,55 +30,9 @@ pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
         support_radius: physics.support_radius,
         viscosity: physics.viscosity,
         artificial_viscosity: physics.artificial_viscosity,
-        surface_tension: physics.surface_tension.map(|t| SurfaceTension {
-            coefficient: t.coefficient,
-            threshold: t.threshold,
-        }),
-        equation_of_state: match physics.equation_of_state {
-            scene::EquationOfState::Linear { stiffness } => {
-                crate::eos::EquationOfState::Linear { stiffness }
-            }
-            scene::EquationOfState::Tait {
-                speed_of_sound,
-                gamma,
-            } => crate::eos::EquationOfState::Tait {
-                speed_of_sound,
-                gamma,
-            },
-        },
+        surface_tension: physics.surface_tension,
+        equation_of_state: physics.equation_of_state,
         gravity: scene.gravity(),
-    }
-}
-
-pub fn time_stepping(scene: &Scene) -> TimeStepping {
-    match scene.time_stepping {
-        scene::TimeStepping::Fixed { dt } => TimeStepping::Fixed { dt },
-        scene::TimeStepping::Adaptive {
-            cfl,
-            force_factor,
-            max_dt,
-        } => TimeStepping::Adaptive {
-            cfl,
-            force_factor,
-            max_dt,
-        },
-    }
-}
-
-pub fn neighbour_method(scene: &Scene) -> NeighbourMethod {
-    match scene.neighbour_search {
-        scene::NeighbourMethod::CellIndex => NeighbourMethod::CellIndex,
-        scene::NeighbourMethod::SpatialHash => NeighbourMethod::SpatialHash,
-        scene::NeighbourMethod::UniformGrid => NeighbourMethod::UniformGrid,
-        scene::NeighbourMethod::AllPairs => NeighbourMethod::AllPairs,
-    }
-}
-
-/// The speed of sound of the scene's equation of state, m/s (`√k` for the linear one).
-pub fn speed_of_sound(scene: &Scene) -> f64 {
-    match scene.physics.equation_of_state {
-        scene::EquationOfState::Linear { stiffness } => stiffness.sqrt(),
-        scene::EquationOfState::Tait { speed_of_sound, .. } => speed_of_sound,
     }
 }
 
@@ -105,10 +60,7 @@ pub fn load_obstacle(
         .map(Path::to_path_buf)
         .or_else(|| scene.grid_path())
         .unwrap_or_default();
-    let up_axis = match model.up_axis {
-        scene::UpAxis::Y => UpAxis::Y,
-        scene::UpAxis::Z => UpAxis::Z,
-    };
+    let up_axis = model.up_axis;
     let options = ObjOptions {
         scale: model.scale,
         up_axis,
@@ -147,13 +99,9 @@ pub fn load_obstacle(
             ),
         });
     }
-    let side = match model.fluid_side {
-        scene::FluidSide::Outside => FluidSide::Outside,
-        scene::FluidSide::Inside => FluidSide::Inside,
-    };
     Ok(Some(Obstacle {
         grid,
-        side,
+        side: model.fluid_side,
         method: collision.method,
         collision: *collision,
         grid_path,

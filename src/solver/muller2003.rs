@@ -192,8 +192,8 @@ mod tests {
     use crate::eos::EquationOfState;
     use crate::neighbours::{NeighbourMethod, NeighbourSearch};
 
-    /// On a lattice (spacing s, h = 2.5 s, m = ρ0 s³) with a linear pressure field
-    /// `p = G z` and density set to ρ0, the acceleration of an interior particle is −G/ρ0
+    /// On a lattice (spacing s, h = 2.5 s) with a linear pressure field `p = G z` and density
+    /// set to ρ0, the acceleration of an interior particle is −G/ρ0 (times the lattice moment)
     /// along z: the force is the pressure gradient, not half of it (Eq 14 as printed).
     #[test]
     fn pressure_force_is_the_gradient() {
@@ -238,7 +238,9 @@ mod tests {
         // Python, over the integer points closer than 2.5): M = 0.949828 (a 5 % discretisation
         // error of the spiky kernel at h = 2.5 s; 0.9563 at 2 s, 0.9972 at 4 s). The printed
         // Eq 14 would give half of this. Tolerance 1e-5 relative: M is quoted to 6 digits.
-        let expected = -gradient / params.rest_density * 0.949828;
+        // The moment is per volume s³ of a particle; the force carries m / ρ0 instead.
+        let volume_ratio = params.particle_mass / (params.rest_density * s.powi(3));
+        let expected = -gradient / params.rest_density * 0.949828 * volume_ratio;
         let a = acceleration[centre];
         assert!(
             (a.z - expected).abs() < 1e-5 * expected.abs(),

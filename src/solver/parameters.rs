@@ -3,8 +3,9 @@
 //! What it does: holds what a scene states about the fluid (rest density, particle mass,
 //! support radius, viscosities, surface tension, equation of state, gravity) and how the time
 //! step is chosen, and validates them with messages that name the field. Also the mass rule for
-//! particles laid on a lattice: `m = ρ0 s³` (each particle carries its lattice cell's volume of
-//! water), see [`particle_mass_for_spacing`].
+//! particles laid on a cubic lattice: `m = ρ0 / Σ_j W_poly6(|x_i − x_j|, h)`, so that a particle
+//! inside the lattice at rest has exactly the rest density under Eq 4, see
+//! [`particle_mass_for_spacing`].
 //!
 //! What it does not do: read scene files (the scene loader builds these structs).
 
@@ -44,7 +45,7 @@ pub struct FluidParameters {
     /// m, kg: [`particle_mass_for_spacing`] for particles on a lattice.
     pub particle_mass: f64,
     /// h, m: neighbours are closer than `h`. With `h = 2 s` (s the lattice spacing) a particle
-    /// has ≈ 30 neighbours and the lattice density errs by +1.0 % (tests/sph_physics.rs).
+    /// has ≈ 30 neighbours.
     pub support_radius: f64,
     /// μ, dynamic viscosity, Pa·s (water at 20 °C: 1.0e-3), Eq 15.
     pub viscosity: f64,
@@ -57,21 +58,52 @@ pub struct FluidParameters {
     pub gravity: Vec3,
 }
 
-/// The mass of a particle standing for a cube of side `spacing` (m) of fluid at rest density
-/// (kg/m³): `m = ρ0 s³`, kg.
-pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64) -> f64 {
-    rest_density * spacing * spacing * spacing
+/// The mass, kg, that gives a particle inside a cubic lattice of pitch `spacing` (m) exactly
+/// the rest density `rest_density` (kg/m³) under the poly6 density sum of Eq 4 with support
+/// radius `support_radius` (m): `m = ρ0 / Σ_j W_poly6(|x_i − x_j|, h)`, the sum over every site
+/// of the infinite lattice around one site, the site itself included (sites at `h` or farther
+/// add nothing).
+///
+/// Why not `m = ρ0 s³` (each particle carrying its cell's volume of water): the lattice sum
+/// `s³ Σ_j W` is not 1 but 1.0098 at `h = 2 s` (0.9954 at 2.5 s, 1.0022 at 3 s), so the lattice
+/// would start 1 % over density, which the Tait equation of state (`B = ρ0 c² / 7`) turns into
+/// a spurious pressure larger than the hydrostatic one of a half-metre column: the column
+/// bursts at release. With this mass the lattice starts at rest density and zero pressure.
+///
+/// Cost: `(2 ⌊h / s⌋ + 1)³` kernel evaluations (125 at `h = 2 s`), in a fixed order (the result
+/// is deterministic). Returns NaN unless both lengths are positive and finite.
+pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64, support_radius: f64) -> f64 {
+    let (s, h) = (spacing, support_radius);
+    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+        return f64::NAN;
+    }
+    let kernels = crate::kernels::Kernels::new(h);
+    let reach = (h / s).floor() as i64;
+    let mut sum = 0.0;
+    for k in -reach..=reach {
+        for j in -reach..=reach {
+            for i in -reach..=reach {
+                let r_sq = (i * i + j * j + k * k) as f64 * s * s;
+                if r_sq < kernels.support_radius_sq {
+                    sum += kernels.poly6(r_sq);
+                }
+            }
+        }
+    }
+    rest_density / sum
 }
 
 impl FluidParameters {
-    /// Water at 20 °C laid on a lattice of `spacing` m: ρ0 = 1000 kg/m³, `m = ρ0 s³`,
-    /// `h = 2 s`, μ = 1.0e-3 Pa·s, the default α, no surface tension, Tait with the given
-    /// speed of sound (m/s), gravity −9.81 m/s² along z.
+    /// Water at 20 °C laid on a lattice of `spacing` m: ρ0 = 1000 kg/m³, `h = 2 s`, `m` by
+    /// [`particle_mass_for_spacing`] (the lattice at rest density), μ = 1.0e-3 Pa·s, the
+    /// default α, no surface tension, Tait with the given speed of sound (m/s), gravity
+    /// −9.81 m/s² along z. Changing `support_radius` afterwards calls for a new mass.
     pub fn water(spacing: f64, speed_of_sound: f64) -> Self {
+        let support_radius = 2.0 * spacing;
         FluidParameters {
             rest_density: 1000.0,
-            particle_mass: particle_mass_for_spacing(1000.0, spacing),
-            support_radius: 2.0 * spacing,
+            particle_mass: particle_mass_for_spacing(1000.0, spacing, support_radius),
+            support_radius,
             viscosity: 1.0e-3,
             artificial_viscosity: DEFAULT_ARTIFICIAL_VISCOSITY,
             surface_tension: None,
@@ -134,7 +166,7 @@ impl FluidParameters {
 
 /// How the solver's time step is chosen.
 #[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(tag = "method", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TimeStepping {
     /// The same `dt`, s, every step.
     Fixed { dt: f64 },
