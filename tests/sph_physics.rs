@@ -7,7 +7,8 @@ use floodsph::eos::EquationOfState;
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
 use floodsph::solver::{
-    lattice_block, FluidParameters, NeighbourMethod, Solver, SurfaceTension, TimeStepping,
+    lattice_block, particle_mass_for_spacing, FluidParameters, NeighbourMethod, Solver,
+    SurfaceTension, TimeStepping,
 };
 
 /// An axis-aligned tank: a stand-in for the real colliders. Within `r0` of a wall a particle
@@ -136,17 +137,20 @@ fn momentum_is_conserved_without_gravity_or_walls() {
 }
 
 #[test]
-fn lattice_density_is_rest_density_within_the_kernel_error() {
-    // m = ρ0 s³ on a lattice; the density of a particle deep inside errs by the poly6 lattice
-    // sum's discretisation error, computed independently (Σ over integer points of
-    // s³ W(|p| s), the same arithmetic by hand in Python): +0.98 % at h = 2 s, −0.46 % at
-    // h = 2.5 s, +0.22 % at h = 3 s, 2e-6 at h = 4 s. Asserted with 0.05 % slack.
+fn lattice_density_is_rest_density() {
+    // The mass is calibrated on the lattice (particle_mass_for_spacing): the density of a
+    // particle deep inside is ρ0 up to round-off. With m = ρ0 s³ it would err by the poly6
+    // lattice sum's discretisation error, computed independently (Σ over integer points of
+    // s³ W(|p| s), by hand in Python): +0.98 % at h = 2 s, −0.46 % at 2.5 s, +0.22 % at 3 s,
+    // 2e-6 at 4 s. Asserted to 1e-12: the solver and the calibration add the same ≤ 729 terms
+    // in different orders (~1e-15), and a missed neighbour would cost ≥ 6e-6.
     let s = 0.02;
-    for (ratio, expected) in [(2.0, 0.00978), (2.5, -0.00457), (3.0, 0.00219), (4.0, 0.0)] {
+    for ratio in [2.0, 2.5, 3.0, 4.0] {
         let points = lattice_block(Vec3::zeros(), Vec3::repeat(12.0 * s), s);
         let mut particles = Particles::at_rest(points, 1000.0);
         let mut params = FluidParameters::water(s, 20.0);
         params.support_radius = ratio * s;
+        params.particle_mass = particle_mass_for_spacing(1000.0, s, params.support_radius);
         let mut solver = Solver::new(
             params,
             NeighbourMethod::UniformGrid,
@@ -165,8 +169,8 @@ fn lattice_density_is_rest_density_within_the_kernel_error() {
             .unwrap();
         let error = particles.density[i] / 1000.0 - 1.0;
         assert!(
-            (error - expected).abs() < 5e-4,
-            "h = {ratio} s: density error {error:.5}, expected {expected:.5}"
+            error.abs() < 1e-12,
+            "h = {ratio} s: density error {error:e}"
         );
     }
 }
