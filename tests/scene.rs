@@ -485,11 +485,13 @@ fn collision_constants_are_checked() {
     );
     // The grid records its own cell size and band (the pipelines keep them in grid.mk; simulate
     // checks the band against collision.distance when it loads the grid): not scene keys.
-    for key in ["grid_band = 0.01", "grid_cell_size = 0.02"] {
-        let message = error_of(append(&format!("{model}{key}\n")));
-        let name = key.split(' ').next().unwrap();
+    for (key, option) in [("grid_band", "--band"), ("grid_cell_size", "--cell-size")] {
+        let message = error_of(append(&format!("{model}{key} = 0.02\n")));
         assert!(
-            message.contains(&format!("model.{name}: unknown field `{name}`")),
+            message.contains(&format!(
+                "model.{key}: not a scene key: the grid file records it; give it to \
+                 `preprocess {option}`"
+            )),
             "{message}"
         );
     }

@@ -1,13 +1,15 @@
 //! The initial fluid: lattice sites filling the scene's fluid blocks.
 //!
 //! Why it exists: every run starts from particles at rest on a cubic lattice of pitch
-//! `particle_spacing` (so that each particle's mass `ρ0 s³` gives the rest density). The lattice
-//! is anchored at the first fluid block's `min` corner and cell-centred: site `(i, j, k)` is at
+//! `particle_spacing` (the particle mass is calibrated on this lattice so that a particle inside
+//! it has the rest density: see the scene's module doc). The lattice is anchored at the first
+//! fluid block's `min` corner and cell-centred: site `(i, j, k)` is at
 //! `fluid[0].min + (i + ½, j + ½, k + ½) s`, so a block standing on a wall starts half a spacing
-//! off it (its true boundary is the wall) whatever the domain box. A block takes the sites whose centres lie in
-//! `[min, max)`, so a block `[0, L]` holds `L / s` layers and two blocks sharing a face share no
-//! site; sites of overlapping blocks are kept once, by the first block (deterministic, no hash
-//! set: a site is skipped when it lies in an earlier block's index range).
+//! off it (its true boundary is the wall) whatever the domain box. A block takes the sites whose
+//! centres lie in `[min, max)`, so a block `[0, L]` holds `L / s` layers and two blocks sharing a
+//! face share no site; sites of overlapping blocks are kept once, by the first block
+//! (deterministic, no hash set: a site is skipped when it lies in an earlier block's index
+//! range).
 //!
 //! It does not check that the blocks are clear of the model: a block inside a building is the
 //! scene author's mistake, and the collision stage pushes such particles out.

@@ -56,6 +56,13 @@ pub(crate) fn parse(text: &str, file: &Path) -> Result<Scene> {
                 message = format!("expected one of {names} (a string)");
             }
         }
+        // Scene files written before the grid recorded its own parameters.
+        if let Some(option) = key.as_deref().and_then(moved_to_preprocess) {
+            message = format!(
+                "not a scene key: the grid file records it; give it to `preprocess {option}` \
+                 (the pipelines keep it in scenes/*/grid.mk)"
+            );
+        }
         SceneError::Invalid {
             file: file.to_path_buf(),
             line: span.as_ref().map(|s| locate::line_of_offset(text, s.start)),
@@ -66,6 +73,15 @@ pub(crate) fn parse(text: &str, file: &Path) -> Result<Scene> {
     let checker = Checker { text, file };
     let directory = file.parent().map(Path::to_path_buf).unwrap_or_default();
     resolve(raw, &checker, directory)
+}
+
+/// The `preprocess` option that replaced a former scene key.
+fn moved_to_preprocess(key: &str) -> Option<&'static str> {
+    match key {
+        "model.grid_cell_size" => Some("--cell-size"),
+        "model.grid_band" => Some("--band"),
+        _ => None,
+    }
 }
 
 /// The names a choice key accepts (for toml's errors that do not list them).
