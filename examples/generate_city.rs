@@ -13,7 +13,9 @@
 //!
 //! Layout (metres, in the toolkit's Z-up world after `--up-axis y`, where OBJ (x, y, z) becomes
 //! (x, −z, y)): the ground is x ∈ [0, 170] × y ∈ [0, 120] at z = 0; the reservoir strip
-//! x ∈ [0, 40) is open ground where the scene places the body of water; the district beyond is
+//! x ∈ [0, 40) is the reservoir basin where the scene places the body of water, walled 9 m high
+//! on its west, north and south sides (2 m thick walls on the ground: x < 2, y < 2, y > 118); the
+//! district beyond is
 //! a 4 × 4 grid of city blocks separated by streets 10 m wide, each block holding 2–6 buildings
 //! of varied footprints and heights.
 
@@ -47,6 +49,8 @@ const DISTRICT_X0: f64 = 40.0;
 const BLOCKS: usize = 4;
 const STREET: f64 = 10.0;
 const STOREY: f64 = 3.0;
+const BASIN_WALL: f64 = 2.0;
+const BASIN_HEIGHT: f64 = 9.0;
 const BAY: f64 = 2.0;
 
 #[derive(Default)]
@@ -151,7 +155,7 @@ fn main() {
         obj.text,
         "# floodsph bundled city district, seed {seed}: `cargo run --release --example \
          generate_city -- {seed} OUTPUT.obj`\n# metres, Y up; ground {GROUND_X} x {GROUND_Z} m, \
-         reservoir strip x < {DISTRICT_X0} m\no city"
+         reservoir basin x < {DISTRICT_X0} m\no city"
     )
     .unwrap();
 
@@ -164,6 +168,20 @@ fn main() {
         [0.0, 0.0, -GROUND_Z],
         tiles(GROUND_X),
         tiles(GROUND_Z),
+    );
+
+    // The reservoir basin: walls on its west, north and south sides (the east side is the dam
+    // that the flood scene removes at t = 0), on the ground, 2 m thick, like the buildings.
+    // OBJ z runs opposite to world y: world y ∈ [0, 2] is OBJ z ∈ [GROUND_Z − 2, GROUND_Z].
+    obj.text.push_str("g basin\n");
+    obj.building(0.0, 0.0, BASIN_WALL, GROUND_Z, BASIN_HEIGHT);
+    obj.building(BASIN_WALL, 0.0, DISTRICT_X0 - BASIN_WALL, BASIN_WALL, BASIN_HEIGHT);
+    obj.building(
+        BASIN_WALL,
+        GROUND_Z - BASIN_WALL,
+        DISTRICT_X0 - BASIN_WALL,
+        BASIN_WALL,
+        BASIN_HEIGHT,
     );
 
     let block_x = (GROUND_X - DISTRICT_X0 - STREET * (BLOCKS as f64 + 1.0)) / BLOCKS as f64;
