@@ -1,0 +1,283 @@
+//! `simulate` end to end, as a user runs it (the real binaries, frames written): the paper's
+//! Table 1 (steps per second for the cuboid and the city with each collision method, and the
+//! grid's precomputation time) and the throughput of a dam break at 10 k, 100 k and 1 M
+//! particles. Prints figures, asserts no timing. `cargo bench --bench simulate`
+//! (`-- --quick`: Table 1 only, shorter runs; `-- --no-million`: skip the 1 M run).
+//!
+//! fps: the paper's "frames per second" of its interactive runs is one simulation step per
+//! displayed frame, so here fps = solver steps per wall second (frames are written at the
+//! scene's rate meanwhile, as in a real run). The machine is shared: each figure is also given
+//! per user-CPU second of the child process (`/proc/self/stat` cutime, 100 Hz ticks), which
+//! other users' load does not inflate. Runs start from rest; the cuboid runs cover the collapse
+//! and the wall impact (0.5 s), the city runs the first second of the release.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+const SIMULATE: &str = env!("CARGO_BIN_EXE_simulate");
+const PREPROCESS: &str = env!("CARGO_BIN_EXE_preprocess");
+
+/// Children's user + system CPU time so far, s (Linux; 0 elsewhere).
+fn children_cpu() -> (f64, f64) {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return (0.0, 0.0);
+    };
+    // Fields after the parenthesised command name; cutime and cstime are fields 16 and 17.
+    let rest = &stat[stat.rfind(')').unwrap_or(0) + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+            / 100.0
+    };
+    (tick(13), tick(14))
+}
+
+struct Timed {
+    wall: f64,
+    user: f64,
+    stderr: String,
+}
+
+fn timed(command: &mut Command) -> Timed {
+    let before = children_cpu();
+    let started = Instant::now();
+    let output = command.output().expect("running a binary");
+    let wall = started.elapsed().as_secs_f64();
+    let after = children_cpu();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "{command:?} failed:\n{stderr}");
+    Timed {
+        wall,
+        user: after.0 - before.0,
+        stderr,
+    }
+}
+
+fn preprocess(mesh: &Path, up: &str, cell: f64, band: f64, out: &Path) -> Timed {
+    timed(Command::new(PREPROCESS).args([
+        mesh.to_str().unwrap(),
+        "-q",
+        "--up-axis",
+        up,
+        "--cell-size",
+        &cell.to_string(),
+        "--band",
+        &band.to_string(),
+        "-o",
+        out.to_str().unwrap(),
+    ]))
+}
+
+/// Figures parsed from `simulate`'s summary line.
+struct Summary {
+    particles: u64,
+    steps: u64,
+    neighbours: f64,
+}
+
+fn summary(stderr: &str) -> Summary {
+    let line = stderr
+        .lines()
+        .rfind(|l| l.starts_with("simulate:"))
+        .unwrap_or_else(|| panic!("no summary in:\n{stderr}"));
+    let number_before = |unit: &str| -> f64 {
+        let end = line
+            .find(unit)
+            .unwrap_or_else(|| panic!("no `{unit}` in `{line}`"));
+        line[..end]
+            .split([' ', '('])
+            .rfind(|w| !w.is_empty())
+            .and_then(|w| w.parse().ok())
+            .unwrap_or_else(|| panic!("no number before `{unit}` in `{line}`"))
+    };
+    Summary {
+        particles: number_before(" particles (") as u64,
+        steps: number_before(" steps") as u64,
+        neighbours: number_before(" neighbours"),
+    }
+}
+
+fn simulate(scene: &Path, grid: &Path, out: &Path) -> (Timed, Summary) {
+    let t = timed(Command::new(SIMULATE).args([
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--grid",
+        grid.to_str().unwrap(),
+    ]));
+    let s = summary(&t.stderr);
+    (t, s)
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A copy of a bundled scene with absolute mesh path, another duration, fps and method.
+fn scene_variant(
+    dir: &Path,
+    source: &str,
+    mesh: &str,
+    edits: &[(&str, String)],
+    name: &str,
+) -> PathBuf {
+    let mut text = std::fs::read_to_string(repo().join(source)).unwrap();
+    let mesh_path = repo().join(mesh);
+    let file = mesh_path.file_name().unwrap().to_str().unwrap();
+    text = text.replace(
+        &format!("mesh = \"{file}\""),
+        &format!("mesh = \"{}\"", mesh_path.display()),
+    );
+    for (from, to) in edits {
+        assert!(text.contains(from), "{source}: no `{from}`");
+        text = text.replace(from, to);
+    }
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn table1(dir: &Path, quick: bool) {
+    println!("\nTable 1 (paper: Intel P9400 2.4 GHz, mostly one core)");
+    println!(
+        "| scene | particles | method | steps | fps (steps / wall s) | steps / CPU s | paper fps | neighbours |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let box_grid = dir.join("box.grid");
+    let city_grid = dir.join("city.grid");
+    let pre_box = preprocess(
+        &repo().join("scenes/box/box.obj"),
+        "y",
+        0.02,
+        0.04,
+        &box_grid,
+    );
+    let pre_city = preprocess(
+        &repo().join("scenes/city/city.obj"),
+        "y",
+        0.65,
+        1.3,
+        &city_grid,
+    );
+    let cases = [
+        (
+            "cuboid",
+            "scenes/box/dam_break.toml",
+            "scenes/box/box.obj",
+            &box_grid,
+            "duration = 2.0",
+            if quick { 0.2 } else { 0.5 },
+            "method = \"distance\"       # or \"intersection\"",
+            ["17-20", "5-6.5"],
+        ),
+        (
+            "city",
+            "scenes/city/table1.toml",
+            "scenes/city/city.obj",
+            &city_grid,
+            "duration = 4.0",
+            if quick { 0.4 } else { 1.0 },
+            "method = \"distance\"       # or \"intersection\"",
+            ["10-13", "2-3.5"],
+        ),
+    ];
+    for (name, source, mesh, grid, duration_line, duration, method_line, paper) in cases {
+        for (m, method) in ["distance", "intersection"].iter().enumerate() {
+            let scene = scene_variant(
+                dir,
+                source,
+                mesh,
+                &[
+                    (duration_line, format!("duration = {duration}")),
+                    (method_line, format!("method = \"{method}\"")),
+                ],
+                &format!("{name}_{method}.toml"),
+            );
+            let (t, s) = simulate(&scene, grid, &dir.join(format!("{name}_{method}")));
+            println!(
+                "| {name} | {} | {method} | {} | {:.1} | {:.1} | {} | {:.1} |",
+                s.particles,
+                s.steps,
+                s.steps as f64 / t.wall,
+                s.steps as f64 / t.user.max(1e-9),
+                paper[m],
+                s.neighbours
+            );
+        }
+    }
+    println!(
+        "| precomputation | | cuboid grid (cell 0.02 m, band 0.04 m) | | {:.2} s wall, {:.2} s CPU | | paper 5 s | |",
+        pre_box.wall, pre_box.user
+    );
+    println!(
+        "| precomputation | | city grid (cell 0.65 m, band 1.3 m) | | {:.2} s wall, {:.2} s CPU | | paper 2 min 18 s | |",
+        pre_city.wall, pre_city.user
+    );
+}
+
+/// A dam break of about `target` particles: the cuboid scene's column at a spacing that gives
+/// that count, `steps` steps long (adaptive, dt ≈ 0.4 h / c at rest).
+fn throughput(dir: &Path, target: f64, steps: u32) {
+    // The column [0, 0.3] × [0, 0.3] × [0, 0.5] m holds (0.3/s)² (0.5/s) particles.
+    let s = (0.045 / target).cbrt();
+    let h = 2.0 * s;
+    let c = 10.0 * (2.0 * 9.81 * 0.5f64).sqrt();
+    let duration = steps as f64 * 0.4 * h / c;
+    let scene = scene_variant(
+        dir,
+        "scenes/box/dam_break.toml",
+        "scenes/box/box.obj",
+        &[
+            ("duration = 2.0", format!("duration = {duration}")),
+            // One frame after t = 0: frame writing is part of a run but not its bulk.
+            ("fps = 25", format!("fps = {}", 1.0001 / duration)),
+            ("particle_spacing = 0.02", format!("particle_spacing = {s}")),
+        ],
+        &format!("throughput_{target}.toml"),
+    );
+    let grid = dir.join(format!("throughput_{target}.grid"));
+    preprocess(&repo().join("scenes/box/box.obj"), "y", h / 2.0, h, &grid);
+    let (t, sm) = simulate(&scene, &grid, &dir.join(format!("throughput_{target}")));
+    let particle_steps = sm.particles as f64 * sm.steps as f64;
+    println!(
+        "| {} | {:.4} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.1} |",
+        sm.particles,
+        s,
+        sm.steps,
+        t.wall,
+        t.user,
+        particle_steps / t.wall / 1e6,
+        particle_steps / t.user.max(1e-9) / 1e6,
+        sm.neighbours
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let million = !quick && !args.iter().any(|a| a == "--no-million");
+    let dir = tempfile::tempdir().unwrap();
+    println!(
+        "benches/simulate.rs: {} threads available (RAYON_NUM_THREADS={})",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
+    );
+    table1(dir.path(), quick);
+    if quick {
+        return;
+    }
+    println!("\nDam-break throughput (cuboid column, distance method, from rest; includes setup and two frames)");
+    println!("| particles | spacing m | steps | wall s | user CPU s | M particle-steps / wall s | M particle-steps / CPU s | neighbours |");
+    println!("|---|---|---|---|---|---|---|---|");
+    throughput(dir.path(), 1e4, 200);
+    throughput(dir.path(), 1e5, 40);
+    if million {
+        throughput(dir.path(), 1e6, 10);
+    } else {
+        println!("| 1 000 000 | not run (--no-million) | | | | | | |");
+    }
+}
