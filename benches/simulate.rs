@@ -2,7 +2,9 @@
 //! Table 1 (steps per second for the cuboid and the city with each collision method, and the
 //! grid's precomputation time) and the throughput of a dam break at 10 k, 100 k and 1 M
 //! particles. Prints figures, asserts no timing. `cargo bench --bench simulate`
-//! (`-- --quick`: Table 1 only, shorter runs; `-- --no-million`: skip the 1 M run).
+//! (`-- --quick`: Table 1 only, shorter runs; `-- --no-million`: skip the 1 M run). Run without
+//! `--bench` (as `cargo test --all-targets`, i.e. `make test`, does) it is a smoke test of a few
+//! seconds: the same code on runs of a few steps.
 //!
 //! fps: the paper's "frames per second" of its interactive runs is one simulation step per
 //! displayed frame, so here fps = solver steps per wall second (frames are written at the
@@ -141,7 +143,15 @@ fn scene_variant(
     path
 }
 
-fn table1(dir: &Path, quick: bool) {
+/// How long the runs are.
+#[derive(Copy, Clone, PartialEq)]
+enum Mode {
+    Full,
+    Quick,
+    Smoke,
+}
+
+fn table1(dir: &Path, mode: Mode) {
     println!("\nTable 1 (paper: Intel P9400 2.4 GHz, mostly one core)");
     println!(
         "| scene | particles | method | steps | fps (steps / wall s) | steps / CPU s | paper fps | neighbours |"
@@ -170,7 +180,11 @@ fn table1(dir: &Path, quick: bool) {
             "scenes/box/box.obj",
             &box_grid,
             "duration = 2.0",
-            if quick { 0.2 } else { 0.5 },
+            match mode {
+                Mode::Full => 0.5,
+                Mode::Quick => 0.2,
+                Mode::Smoke => 0.04,
+            },
             "method = \"distance\"       # or \"intersection\"",
             ["17-20", "5-6.5"],
         ),
@@ -180,7 +194,11 @@ fn table1(dir: &Path, quick: bool) {
             "scenes/city/city.obj",
             &city_grid,
             "duration = 4.0",
-            if quick { 0.4 } else { 1.0 },
+            match mode {
+                Mode::Full => 1.0,
+                Mode::Quick => 0.4,
+                Mode::Smoke => 0.04,
+            },
             "method = \"distance\"       # or \"intersection\"",
             ["10-13", "2-3.5"],
         ),
@@ -258,21 +276,32 @@ fn throughput(dir: &Path, target: f64, steps: u32) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let quick = args.iter().any(|a| a == "--quick");
-    let million = !quick && !args.iter().any(|a| a == "--no-million");
+    let mode = if !args.iter().any(|a| a == "--bench") {
+        Mode::Smoke
+    } else if args.iter().any(|a| a == "--quick") {
+        Mode::Quick
+    } else {
+        Mode::Full
+    };
+    let million = mode == Mode::Full && !args.iter().any(|a| a == "--no-million");
     let dir = tempfile::tempdir().unwrap();
     println!(
         "benches/simulate.rs: {} threads available (RAYON_NUM_THREADS={})",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
     );
-    table1(dir.path(), quick);
-    if quick {
+    table1(dir.path(), mode);
+    if mode == Mode::Quick {
         return;
     }
     println!("\nDam-break throughput (cuboid column, distance method, from rest; includes setup and two frames)");
     println!("| particles | spacing m | steps | wall s | user CPU s | M particle-steps / wall s | M particle-steps / CPU s | neighbours |");
     println!("|---|---|---|---|---|---|---|---|");
+    if mode == Mode::Smoke {
+        throughput(dir.path(), 1e4, 5);
+        println!("(smoke test: run `cargo bench --bench simulate` for the figures)");
+        return;
+    }
     throughput(dir.path(), 1e4, 200);
     throughput(dir.path(), 1e5, 40);
     if million {
