@@ -494,9 +494,38 @@ fn dam_break_front_with_default_push_out() {
     dam_break(None);
 }
 
+/// The tank fixtures are wound with outward normals (what `fluid_side = "inside"` assumes): just
+/// above each floor the grid's signed distance is negative (behind the normals), just below it
+/// positive, and the side reads both correctly.
 #[test]
-fn fluid_side_matches_the_fixture_normals() {
-    // The tank fixtures are wound with outward normals: a point inside has negative signed
-    // distance, which the Inside side reads as on the fluid's side.
-    assert!(FluidSide::Inside.fluid_distance(-0.01) > 0.0);
+fn tank_fixtures_have_outward_normals() {
+    let sb = Sandbox::new();
+    for (mesh, centre) in [
+        ("small_tank.obj", [0.2, 0.05]),
+        ("column_tank.obj", [0.1, 0.1]),
+        ("flume.obj", [0.3, 0.04]),
+    ] {
+        let grid = preprocess(
+            &sb,
+            &validation(mesh),
+            "z",
+            0.01,
+            0.02,
+            &format!("{mesh}.grid"),
+        );
+        let grid = floodsph::distance_grid::DistanceGrid::load(&grid).unwrap();
+        let above = grid.query(&Vec3::new(centre[0], centre[1], 0.005)).unwrap();
+        let below = grid
+            .query(&Vec3::new(centre[0], centre[1], -0.005))
+            .unwrap();
+        assert!(
+            (above.signed_distance + 0.005).abs() < 1e-12,
+            "{mesh}: {above:?}"
+        );
+        assert!(
+            (below.signed_distance - 0.005).abs() < 1e-12,
+            "{mesh}: {below:?}"
+        );
+        assert!(FluidSide::Inside.fluid_distance(above.signed_distance) > 0.0);
+    }
 }
