@@ -439,7 +439,7 @@ fn resting_layer_hovers_near_d_and_stays_calm() {
         });
         // Steady hover: a particle that enters the band at speed w is reflected to c_R·w and
         // pushed by the spring, c(2d − dist)·Δt ≈ c·d·Δt per pass, so the bounce speed settles
-        // at w = c·d·Δt / (1 − c_R) (the spring's pull at the band's edge, c·d = 4g by
+        // at w = c·d·Δt / (1 − c_R) (the spring's pull at the band's edge, c·d = 2g by
         // default, beats gravity, so nothing sinks deeper); 2× margin for the passes a bounce
         // spends in the band, plus one step of gravity.
         let cfg = distance_config();

@@ -142,8 +142,8 @@ fn model_defaults_follow_the_support_radius() {
     assert_eq!(collision.method, CollisionMethod::Distance);
     assert_eq!(collision.restitution, 0.45);
     assert!(close(collision.distance, h));
-    // Spring stiffness 2 g (1 + H/h) / d, H the column height (0.6 m in dam_break.toml).
-    assert!(close(collision.push_out, 2.0 * 9.81 * (1.0 + 0.6 / h) / h));
+    // Spring stiffness 2 g / d (d = h here).
+    assert!(close(collision.push_out, 2.0 * 9.81 / h));
     assert_eq!(scene.grid_path().unwrap(), dir.path().join("city.grid"));
 }
 
@@ -656,8 +656,8 @@ fn the_commented_scene_of_the_docs_is_valid() {
         other => panic!("{other:?}"),
     }
     let collision = scene.collision.unwrap();
-    // Spring stiffness 2 |g| (1 + H/h) / d with H = 1.2 m, d = h; the text rounds it to 0.1.
-    let push_out = 2.0 * 9.81 * (1.0 + 1.2 / h) / collision.distance;
+    // Spring stiffness 2 |g| / d with d = h; the text rounds it to 0.1.
+    let push_out = 2.0 * 9.81 / collision.distance;
     assert!(
         (collision.push_out - push_out).abs() < 0.05,
         "{} vs {push_out}",

@@ -240,7 +240,6 @@ fn resume_after_kill(sb: &Sandbox, scene: &Path) {
 /// viscosities 0 the bytes match (the test below). Fix: save the solver's accelerations in the
 /// checkpoint's `solver_state` and restore them instead of recomputing (src/solver).
 #[test]
-#[ignore = "known bug: resume recomputes viscous accelerations from the post-kick velocity"]
 fn resume_after_kill_gives_the_same_bytes() {
     resume_after_kill(&Sandbox::new(), &validation("small_dam.toml"));
 }

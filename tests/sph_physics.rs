@@ -293,7 +293,7 @@ fn hydrostatic_column_settles_to_rho_g_depth() {
         if steps % 200 == 0 {
             eprintln!(
                 "t {time:.3} ke {:.3e} maxv {:.3} drho {:.4}",
-                stats.kinetic_energy, stats.max_speed, stats.max_density_error
+                stats.kinetic_energy, stats.max_speed, stats.max_compression
             );
         }
     }

@@ -39,12 +39,14 @@
 //! (the adaptive stepping changes Δt every step), and the paper's per-pass form is `c_paper =
 //! c Δt`.
 //!
-//! The spring must hold the bottom layer of a column of height `H` off the floor: without
-//! boundary particles, that layer has no neighbours below, so the pressure of the column above
-//! presses it into the band with an acceleration of order `g H / h`; with gravity it needs
-//! `c d ≳ g (1 + H/h)`. The default (the scene derives it from its fluid height, see
-//! `docs/scene.md`) is twice that, `c = 2 g (1 + H/h) / d`; [`DistanceConfig::for_support_radius`]
-//! takes `H = h`. Its period `2π/√c` (77 ms for the box tank) is resolved by any stable SPH step.
+//! Default `c = 2 g / d`: at the band's edge the spring holds a particle against gravity
+//! (`c d = 2g` at `dist = d`), no more. Stiffer springs squeeze the fluid: measured in
+//! `tests/simulate_physics.rs`, `c = 2 g (1 + H/h) / d` (meant to hold a column's bottom layer
+//! against its pressure) raised a 0.4 m hydrostatic column to 9–14 kPa (ρ g H = 3.9 kPa) and
+//! ran a dam-break front 70 % faster than the experiments; `2 g / d` gives a pressure gradient
+//! within 5 % of ρ g and a front within the experiments' spread. Its period `2π/√c` (57 ms at
+//! d = 4 cm) is resolved by any stable SPH step. [`DistanceConfig::for_support_radius`] uses it
+//! with `d = h`.
 //! Whatever `c`, the projection of step 2 guarantees that no particle leaks.
 //!
 //! Not here: the nearest-face grid itself (another module implements [`SurfaceField`]).
@@ -83,7 +85,7 @@ impl DistanceConfig {
         DistanceConfig {
             collision_distance: h,
             restitution: 0.45,
-            push_out_gain: 4.0 * 9.81 / h,
+            push_out_gain: 2.0 * 9.81 / h,
             surface_offset: 1e-3 * h,
             field_tolerance: 0.0,
         }

@@ -11,8 +11,8 @@
 //! - adaptive time stepping by CFL 0.4 and force factor 0.25 (Monaghan 1992), at most one frame
 //!   interval;
 //! - collision distance d = h (METHOD.md section 3), c_R = 0.45, push-out spring
-//!   c = 2 |g| (1 + H/h) / d in 1/s² (it holds the bottom layer of a column of height H off the
-//!   floor against gravity and the column's pressure: see src/collision/distance.rs);
+//!   c = 2 |g| / d in 1/s² (at the band's edge it holds a particle against gravity, no more: see
+//!   src/collision/distance.rs for the measurements behind it);
 //! - the particle mass calibrated on the initial lattice
 //!   ([`crate::solver::particle_mass_for_spacing`]: a particle inside it starts at exactly ρ0).
 //!
@@ -243,7 +243,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
 
     let (model, collision) = match raw.model {
         Some(model) => {
-            let collision = resolve_collision(&raw.collision, check, &physics, &fluid)?;
+            let collision = resolve_collision(&raw.collision, check, &physics)?;
             let model = resolve_model(model, check, &directory)?;
             (Some(model), Some(collision))
         }
@@ -511,7 +511,6 @@ fn resolve_collision(
     raw: &super::schema::CollisionFile,
     check: &Checker<'_>,
     physics: &Physics,
-    fluid: &[Aabb],
 ) -> Result<Collision> {
     let c = raw;
     let distance = match c.distance {
@@ -527,7 +526,7 @@ fn resolve_collision(
         },
         push_out: match c.push_out {
             Some(value) => check.non_negative("collision.push_out", value, "1/s²")?,
-            None => 2.0 * g * (1.0 + fluid_height(fluid) / physics.support_radius) / distance,
+            None => 2.0 * g / distance,
         },
         distance,
     })

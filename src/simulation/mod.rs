@@ -6,9 +6,11 @@
 //! every frame, and stop with a clear error on a blow-up, keeping what was written.
 //!
 //! Resume: after each frame, `OUT/_checkpoint.bin` holds the exact f64 state in the solver's
-//! memory order. [`Solver::initialise`] recomputes density and forces from it exactly as the end
-//! of the interrupted step did (the particles are already in cell order, so the neighbour sort
-//! is the identity), so a resumed run writes the same bytes as an uninterrupted one.
+//! memory order, with the solver's accelerations. [`Solver::initialise`] recomputes density and
+//! pressure from it exactly as the end of the interrupted step did (the particles are already in
+//! cell order, so the neighbour sort is the identity), and the accelerations are put back rather
+//! than recomputed (the viscous terms of the interrupted step saw the mid-step velocities), so a
+//! resumed run writes the same bytes as an uninterrupted one.
 //!
 //! Blow-up: a non-finite position or velocity, or a speed beyond the speed of sound of the
 //! equation of state (a weakly compressible fluid assumes Mach ≲ 0.1: Mach 1 means the
@@ -21,7 +23,8 @@ pub mod setup;
 use crate::cli::{Classify, ExitKind};
 use crate::collision::CollisionError;
 use crate::distance_grid::GridError;
-use crate::frames::{Checkpoint, FrameWriter, FramesError};
+use crate::frames::{Checkpoint, CheckpointRef, FrameWriter, FramesError};
+use crate::geometry::Vec3;
 use crate::mesh::MeshError;
 use crate::particles::Particles;
 use crate::progress::Progress;
@@ -60,8 +63,8 @@ pub struct RunSummary {
     pub particle_steps: u64,
     /// Mean neighbours per particle over the run (from the last step).
     pub mean_neighbours: f64,
-    /// Largest relative density error seen, `|ρ − ρ0| / ρ0`.
-    pub max_density_error: f64,
+    /// Largest compression seen, `(ρ − ρ0) / ρ0`.
+    pub max_compression: f64,
 }
 
 impl RunSummary {
@@ -75,7 +78,7 @@ impl RunSummary {
         };
         format!(
             "simulate: {} particles ({} at the end), {} frames (last {}), {} steps, {:.2} s wall, \
-             {:.3} M particle-steps/s, {} removed, {:.1} neighbours, max density error {:.2} %",
+             {:.3} M particle-steps/s, {} removed, {:.1} neighbours, max compression {:.3} %",
             self.particles_initial,
             self.particles_final,
             self.frames_written,
@@ -85,7 +88,7 @@ impl RunSummary {
             rate / 1e6,
             self.removed,
             self.mean_neighbours,
-            100.0 * self.max_density_error
+            100.0 * self.max_compression
         )
     }
 }
@@ -166,8 +169,10 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     let stepping = scene.time_stepping;
     let speed_limit = scene.physics.equation_of_state.speed_of_sound();
 
+    let mut restored_accelerations = None;
     let (mut particles, mut clock, mut writer) = if options.resume {
         let checkpoint = Checkpoint::load(&options.output, scene)?;
+        restored_accelerations = Some(decode_vectors(&checkpoint.solver_state));
         let writer = FrameWriter::resume(&options.output, scene, checkpoint.frame + 1)?;
         let clock = Clock {
             frame: checkpoint.frame,
@@ -211,13 +216,24 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         writer.set_model_mesh_hash(hash.to_hex().to_string());
     }
     let particles_initial = particles.len();
+    let mut state_buffer = Vec::new();
     let first = solver
         .initialise(&mut particles)
         .map_err(SimulationError::Solver)?;
     clock.removed += first.removed as u64;
+    if let Some(accelerations) = &restored_accelerations {
+        if !solver.restore_accelerations(accelerations) {
+            return Err(SimulationError::Frames(FramesError::Checkpoint {
+                path: Checkpoint::path(&options.output),
+                message: "its solver state does not match its particles: delete the output \
+                          directory or run without --resume"
+                    .into(),
+            }));
+        }
+    }
     if !options.resume {
         writer.write_frame(0, 0.0, &particles)?;
-        save_checkpoint(&options.output, scene, &clock, &particles)?;
+        save_checkpoint(&options.output, scene, &clock, &particles, &solver, &mut state_buffer)?;
     }
 
     let last_frame = scene.frame_count() - 1;
@@ -226,7 +242,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     let mut frames_written = u32::from(!options.resume);
     let (mut steps, mut particle_steps) = (0u64, 0u64);
     let mut last = first;
-    let mut max_density_error = first.max_density_error;
+    let mut max_compression = first.max_compression;
     while clock.frame < last_frame {
         let target = scene.frame_time(clock.frame + 1);
         loop {
@@ -247,7 +263,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             clock.removed += last.removed as u64;
             steps += 1;
             particle_steps += particles.len() as u64;
-            max_density_error = max_density_error.max(last.max_density_error);
+            max_compression = max_compression.max(last.max_compression);
             if let Some(reason) = blow_up(&last, speed_limit) {
                 return Err(SimulationError::BlowUp {
                     frame: clock.frame + 1,
@@ -263,7 +279,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         }
         clock.frame += 1;
         writer.write_frame(clock.frame, clock.time, &particles)?;
-        save_checkpoint(&options.output, scene, &clock, &particles)?;
+        save_checkpoint(&options.output, scene, &clock, &particles, &solver, &mut state_buffer)?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
@@ -282,7 +298,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         wall_time: progress.elapsed(),
         particle_steps,
         mean_neighbours: last.mean_neighbours(),
-        max_density_error,
+        max_compression,
     };
     progress.finish(summary.line());
     Ok(summary)
@@ -305,21 +321,44 @@ fn blow_up(stats: &StepStats, speed_limit: f64) -> Option<String> {
     None
 }
 
+/// Writes the checkpoint of the state after a frame: the particles in the solver's memory order
+/// and, as the solver state, its accelerations (f64 little-endian), which a resumed run puts
+/// back instead of recomputing them.
 fn save_checkpoint(
     dir: &Path,
     scene: &Scene,
     clock: &Clock,
     particles: &Particles,
+    solver: &Solver,
+    buffer: &mut Vec<u8>,
 ) -> Result<(), SimulationError> {
-    Checkpoint {
+    buffer.clear();
+    for a in solver.accelerations() {
+        for c in a.iter() {
+            buffer.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    CheckpointRef {
         scene_hash: scene.hash(),
         frame: clock.frame,
         time: clock.time,
         step: clock.step,
         removed: clock.removed,
-        particles: particles.clone(),
-        solver_state: Vec::new(),
+        particles,
+        solver_state: buffer,
     }
     .save(dir)?;
     Ok(())
+}
+
+/// The vectors [`save_checkpoint`] encoded (a trailing partial vector is ignored: the count
+/// check against the particles then refuses the checkpoint).
+fn decode_vectors(bytes: &[u8]) -> Vec<Vec3> {
+    bytes
+        .chunks_exact(24)
+        .map(|v| {
+            let c = |i: usize| f64::from_le_bytes(v[8 * i..8 * i + 8].try_into().unwrap_or_default());
+            Vec3::new(c(0), c(1), c(2))
+        })
+        .collect()
 }

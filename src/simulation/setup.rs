@@ -149,25 +149,34 @@ pub fn collider<'a>(
 }
 
 /// How many of `positions` lie on the model's side of its surface (inside a building, under
-/// the ground, outside the tank). Within the grid's band the exact signed distance decides;
-/// farther away (deep inside a large building) a vertical ray does: the first face above the
-/// point is seen from behind (its outward normal points up, along the ray) exactly when the
-/// point is behind the surface. Vertical rays work for open meshes too: a city's ground has no
-/// bottom, but everything under it sees the ground from behind.
+/// the ground, outside the tank). Within the grid's band the exact signed distance decides.
+/// Farther away (deep inside a large building) rays decide: a ray's first face is seen from
+/// behind (its outward normal points along the ray) exactly when the point is behind the
+/// surface, and a ray that hits nothing leaves an open mesh, so its point is in front. This works
+/// for open meshes too (a city's ground has no bottom, but everything under it sees the ground
+/// from behind going up). Three rays (+z, +x, +y) vote, so that a ray slipping through a crack
+/// between two triangles at an edge cannot decide alone.
 pub fn count_inside(obstacle: &Obstacle, positions: &[Vec3]) -> Result<usize, SimulationError> {
     let bvh = Bvh::build(obstacle.grid.vertices(), obstacle.grid.triangles())
         .map_err(|e| SimulationError::Collision(e.into()))?;
-    let up = Vec3::z();
+    let directions = [Vec3::z(), Vec3::x(), Vec3::y()];
+    let fluid_inside = obstacle.side == FluidSide::Inside;
     Ok(positions
         .par_iter()
         .filter(|p| {
             let behind_surface = match obstacle.grid.query(p) {
                 Some(q) => q.signed_distance < 0.0,
-                None => bvh
-                    .first_hit(p, &up, 0.0, f64::INFINITY, |_| true)
-                    .is_some_and(|hit| hit.normal.z > 0.0),
+                None => {
+                    let votes = directions
+                        .iter()
+                        .filter(|dir| {
+                            bvh.first_hit(p, dir, 0.0, f64::INFINITY, |_| true)
+                                .is_some_and(|hit| hit.normal.dot(dir) > 0.0)
+                        })
+                        .count();
+                    votes >= 2
+                }
             };
-            let fluid_inside = obstacle.side == FluidSide::Inside;
             behind_surface != fluid_inside
         })
         .count())

@@ -79,8 +79,11 @@ pub struct StepStats {
     pub max_speed: f64,
     /// Largest `|a|`, m/s², at the end of the step.
     pub max_acceleration: f64,
-    /// Largest `|ρ − ρ0| / ρ0`.
-    pub max_density_error: f64,
+    /// Largest compression `(ρ − ρ0) / ρ0` (0 when no particle is denser than ρ0): the weakly
+    /// compressible error. Density deficits are left out: a particle at a free surface or a wall
+    /// lacks neighbours (no boundary particles), so its deficit measures the kernel's truncation,
+    /// not the fluid's compressibility.
+    pub max_compression: f64,
     /// Ordered neighbour pairs `(i, j)`, `i ≠ j` (twice the unordered pairs).
     pub neighbour_pairs: usize,
     /// `Σ ½ m |v|²`, J, at the end of the step.
@@ -160,6 +163,28 @@ impl Solver {
         self.last.removed = removed;
         self.last.non_finite = non_finite;
         Ok(self.last)
+    }
+
+    /// The accelerations of the last step, m/s², in the particles' current order.
+    pub fn accelerations(&self) -> &[Vec3] {
+        &self.acceleration
+    }
+
+    /// Puts back the accelerations of an interrupted run after [`initialise`](Self::initialise)
+    /// (a resumed run must not recompute them: the viscous terms depend on the velocities, and
+    /// the interrupted step computed them from the mid-step velocities, before its last
+    /// half-kick). Returns false, changing nothing, if the count does not match the particles.
+    pub fn restore_accelerations(&mut self, accelerations: &[Vec3]) -> bool {
+        if accelerations.len() != self.acceleration.len() {
+            return false;
+        }
+        self.acceleration.copy_from_slice(accelerations);
+        self.last.max_acceleration = self
+            .acceleration
+            .par_iter()
+            .map(|a| a.norm())
+            .reduce(|| 0.0, f64::max);
+        true
     }
 
     /// The next time step, s, from the state of the last step (or of `initialise`).
@@ -274,10 +299,10 @@ impl Solver {
             .map(|a| a.norm())
             .reduce(|| 0.0, max);
         let rho0 = self.params.rest_density;
-        self.last.max_density_error = particles
+        self.last.max_compression = particles
             .density
             .par_iter()
-            .map(|rho| (rho - rho0).abs() / rho0)
+            .map(|rho| ((rho - rho0) / rho0).max(0.0))
             .reduce(|| 0.0, max);
         let m = self.params.particle_mass;
         self.energy_chunks.clear();
