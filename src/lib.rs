@@ -18,5 +18,5 @@ pub mod kernels;
 pub mod neighbours;
 pub mod particles;
 pub mod progress;
-pub mod surface_mesh;
 pub mod solver;
+pub mod surface_mesh;

@@ -2,8 +2,7 @@
 //! hydrostatic pressure (tests/data/hydrostatic_tank_pressure.csv), and byte-identical results
 //! at any thread count (METHOD.md section 1).
 
-use floodsph::collision::{CollisionStats, Collider, NoCollider};
-use floodsph::eos::EquationOfState;
+use floodsph::collision::{Collider, CollisionStats, NoCollider};
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
 use floodsph::solver::{
@@ -89,11 +88,20 @@ fn momentum_is_conserved_without_gravity_or_walls() {
     let mut random = Random(11);
     let mut points = lattice_block(Vec3::zeros(), Vec3::repeat(0.6), s);
     for x in &mut points {
-        *x += Vec3::new(random.next() - 0.5, random.next() - 0.5, random.next() - 0.5) * 0.4 * s;
+        *x += Vec3::new(
+            random.next() - 0.5,
+            random.next() - 0.5,
+            random.next() - 0.5,
+        ) * 0.4
+            * s;
     }
     let mut particles = Particles::at_rest(points, 1000.0);
     for v in &mut particles.velocity {
-        *v = Vec3::new(random.next() - 0.5, random.next() - 0.5, random.next() - 0.5);
+        *v = Vec3::new(
+            random.next() - 0.5,
+            random.next() - 0.5,
+            random.next() - 0.5,
+        );
     }
     let mut params = FluidParameters::water(s, 20.0);
     params.gravity = Vec3::zeros();
@@ -135,9 +143,13 @@ fn lattice_density_is_rest_density_within_the_kernel_error() {
         let mut particles = Particles::at_rest(points, 1000.0);
         let mut params = FluidParameters::water(s, 20.0);
         params.support_radius = ratio * s;
-        let mut solver =
-            Solver::new(params, NeighbourMethod::UniformGrid, Vec3::zeros(), Vec3::repeat(1.0))
-                .unwrap();
+        let mut solver = Solver::new(
+            params,
+            NeighbourMethod::UniformGrid,
+            Vec3::zeros(),
+            Vec3::repeat(1.0),
+        )
+        .unwrap();
         solver.initialise(&mut particles).unwrap();
         let centre = Vec3::repeat(6.5 * s);
         let i = (0..particles.len())
@@ -205,15 +217,120 @@ fn byte_identical_at_one_and_two_threads() {
         let one = run(1);
         let two = run(2);
         assert!(one.len() > 1000);
-        assert!(bits(&one) == bits(&two), "{method:?}: 1 and 2 threads differ");
+        assert!(
+            bits(&one) == bits(&two),
+            "{method:?}: 1 and 2 threads differ"
+        );
         // The fluid moved: the test compares a real flow, not a state at rest.
         assert!(one.velocity.iter().any(|v| v.norm() > 0.1));
     }
 }
 
+#[test]
+fn hydrostatic_column_settles_to_rho_g_depth() {
+    // Water 1 m deep in a 0.6 × 0.6 m tank at s = 5 cm (h = 2 s, 2 880 particles), Tait
+    // c = 20 m/s (compression at the floor ρgH/(ρ0c²) = 2.5 %), released from rest on a
+    // lattice; α = 0.3 damps the sloshing so it settles within the 3 s simulated (at 2 s the
+    // bins are still 4.7 % off). Measured: dp/dz −10 130 Pa/m, bins within 2.5 % of ρgH.
+    let s = 0.05;
+    let (width, depth) = (0.6, 1.0);
+    let tank = BoxWalls::tank(Vec3::zeros(), Vec3::new(width, width, 2.0), s, depth);
+    let points = lattice_block(Vec3::zeros(), Vec3::new(width, width, depth), s);
+    let mut particles = Particles::at_rest(points, 1000.0);
+    let mut params = FluidParameters::water(s, 20.0);
+    params.artificial_viscosity = 0.3;
+    let h = params.support_radius;
+    let domain = (Vec3::repeat(-0.1), Vec3::new(0.7, 0.7, 2.1));
+    let mut solver = Solver::new(params, NeighbourMethod::CellIndex, domain.0, domain.1).unwrap();
+    solver.initialise(&mut particles).unwrap();
+    let (mut time, mut early, mut late, mut peak) = (0.0, 0.0f64, 0.0f64, 0.0f64);
+    let end = 3.0;
+    while time < end {
+        let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
+        let stats = solver.step(&mut particles, dt, &tank);
+        assert_eq!(stats.removed, 0);
+        time += dt;
+        peak = peak.max(stats.kinetic_energy);
+        if time < 0.5 {
+            early = early.max(stats.kinetic_energy);
+        } else if time > end - 0.5 {
+            late = late.max(stats.kinetic_energy);
+        }
+    }
+    // Kinetic energy decays: what is left in the last 0.5 s is residual jitter (≈ 0.1 m/s at the
+    // walls, where the repulsive walls and the truncated kernels meet), under 2 % of the
+    // release's peak.
+    assert!(
+        late < 0.02 * peak,
+        "kinetic energy {late} J late vs peak {peak} J"
+    );
+    assert!(early > 0.0);
+
+    // Depth is measured from the free surface: the top particle + s/2 (a particle stands for a
+    // cell of side s centred on it). The surface settles near 0.87 m, not 1 m: without boundary
+    // particles the kernels of particles within h of a wall are truncated, so those particles
+    // crowd closer to make up their density (55 % of this tank's particles are within h of a
+    // side wall). That volume loss belongs to the boundary treatment (collision), not to the
+    // solver; the interior must still be hydrostatic.
+    let surface = particles.position.iter().map(|x| x.z).fold(0.0, f64::max) + 0.5 * s;
+    assert!(
+        surface > 0.8 && surface < 1.02,
+        "free surface at {surface} m"
+    );
+    let table = reference_pressure();
+    // Interior particles binned by depth in layers of 2 s; each bin's mean pressure against the
+    // reference at the bin's mean depth. Single particles are too noisy to compare one by one:
+    // dp/dρ = c² makes a 0.1 % density fluctuation 400 Pa, 4 % of ρgH.
+    let bins = 8;
+    let mut sums = vec![(0.0, 0.0, 0.0); bins]; // (count, Σ depth, Σ p)
+    let (mut sz, mut sp, mut szz, mut szp, mut count) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (x, &p) in particles.position.iter().zip(&particles.pressure) {
+        let interior = x.x > h && x.x < width - h && x.y > h && x.y < width - h;
+        if interior && x.z > 2.0 * h && x.z < surface - 2.0 * h {
+            let below = surface - x.z;
+            let bin = ((below - 2.0 * h) / (2.0 * s)) as usize;
+            if bin < bins {
+                sums[bin] = (sums[bin].0 + 1.0, sums[bin].1 + below, sums[bin].2 + p);
+            }
+            (sz, sp, szz, szp, count) = (
+                sz + x.z,
+                sp + p,
+                szz + x.z * x.z,
+                szp + x.z * p,
+                count + 1.0,
+            );
+        }
+    }
+    let slope = (count * szp - sz * sp) / (count * szz - sz * sz);
+    let rho_g_h = 1000.0 * 9.81 * depth;
+    let mut worst = 0.0f64;
+    let mut report = String::new();
+    for &(n, sum_depth, sum_p) in sums.iter().filter(|b| b.0 >= 20.0) {
+        let (mean_depth, mean_p) = (sum_depth / n, sum_p / n);
+        // The reference at the same depth below its own surface (H = 1 m in the file).
+        let expected = interpolate(&table, depth - mean_depth);
+        worst = worst.max((mean_p - expected).abs() / rho_g_h);
+        report += &format!(" {mean_depth:.2} m: {mean_p:.0}/{expected:.0} Pa;");
+    }
+    eprintln!(
+        "hydrostatic: surface {surface:.3} m, {count} interior particles, dp/dz {slope:.0} Pa/m \
+         (exact −9810), worst bin {:.2} % of ρgH;{report}",
+        100.0 * worst
+    );
+    assert!(count > 300.0, "only {count} interior particles");
+    // Tolerances: the spiky kernel's lattice moment is 0.956 at h = 2 s (src/solver/
+    // muller2003.rs), so a discrete equilibrium may steepen dp/dz by ≈ 5 %; the surface position
+    // is known to ±s/2 (2.5 % of ρgH); bins average ≥ 20 particles.
+    assert!((slope / -9810.0 - 1.0).abs() < 0.06, "dp/dz {slope} Pa/m");
+    assert!(worst < 0.05, "worst bin error {worst} of ρgH");
+}
+
 /// `(z, p)` rows of the reference file (after its `#` header and column names).
 fn reference_pressure() -> Vec<(f64, f64)> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/hydrostatic_tank_pressure.csv");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/hydrostatic_tank_pressure.csv"
+    );
     let text = std::fs::read_to_string(path).unwrap();
     text.lines()
         .filter(|l| !l.starts_with('#'))
@@ -226,69 +343,9 @@ fn reference_pressure() -> Vec<(f64, f64)> {
 }
 
 fn interpolate(table: &[(f64, f64)], z: f64) -> f64 {
-    let k = table.partition_point(|&(zk, _)| zk <= z).clamp(1, table.len() - 1);
+    let k = table
+        .partition_point(|&(zk, _)| zk <= z)
+        .clamp(1, table.len() - 1);
     let ((z0, p0), (z1, p1)) = (table[k - 1], table[k]);
     p0 + (p1 - p0) * (z - z0) / (z1 - z0)
-}
-
-#[test]
-fn hydrostatic_column_settles_to_rho_g_depth() {
-    // Water 1 m deep in a 0.6 × 0.6 m tank at s = 5 cm (h = 2 s), Tait c = 20 m/s (compression
-    // at the floor ρgH/(ρ0c²) = 2.5 %), from rest on a lattice.
-    let s = 0.05;
-    let (width, depth) = (0.6, 1.0);
-    let tank = BoxWalls::tank(Vec3::zeros(), Vec3::new(width, width, 2.0), s, depth);
-    let points = lattice_block(Vec3::zeros(), Vec3::new(width, width, depth), s);
-    let mut particles = Particles::at_rest(points, 1000.0);
-    let mut params = FluidParameters::water(s, 20.0);
-    params.artificial_viscosity = std::env::var("ALPHA").map(|a| a.parse().unwrap()).unwrap_or(0.3);
-    let h = params.support_radius;
-    let mut solver = Solver::new(params, NeighbourMethod::CellIndex, Vec3::repeat(-0.1), Vec3::new(0.7, 0.7, 2.1)).unwrap();
-    solver.initialise(&mut particles).unwrap();
-    let mut time = 0.0;
-    let mut peak_energy: f64 = 0.0;
-    let mut steps = 0;
-    while time < 3.0 {
-        let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
-        let stats = solver.step(&mut particles, dt, &tank);
-        time += dt;
-        steps += 1;
-        peak_energy = peak_energy.max(stats.kinetic_energy);
-        if steps % 200 == 0 {
-            eprintln!("t {time:.3} ke {:.3e} maxv {:.3} drho {:.4}", stats.kinetic_energy, stats.max_speed, stats.max_density_error);
-        }
-    }
-    let table = reference_pressure();
-    let mut worst: f64 = 0.0;
-    for i in 0..particles.len() {
-        let x = particles.position[i];
-        let interior = x.x > h && x.x < width - h && x.y > h && x.y < width - h;
-        if interior && x.z > 2.0 * h && x.z < depth - 2.0 * h {
-            let expected = interpolate(&table, x.z);
-            let error = (particles.pressure[i] - expected) / (1000.0 * 9.81 * depth);
-            worst = worst.max(error.abs());
-            if i % 7 == 0 { eprintln!("z {:.3} p {:.1} ref {:.1}", x.z, particles.pressure[i], expected); }
-        }
-    }
-    eprintln!("worst {worst} steps {steps} peak {peak_energy} n {}", particles.len());
-    let on_wall = particles.position.iter().filter(|x| x.x <= 1e-9 || x.y <= 1e-9 || x.z <= 1e-9 || x.x >= width - 1e-9 || x.y >= width - 1e-9).count();
-    let zmax = particles.position.iter().map(|x| x.z).fold(0.0, f64::max);
-    let mut hist = [0usize; 12];
-    let mut rho = [0f64; 12];
-    for (x, d) in particles.position.iter().zip(&particles.density) { let b = ((x.z / 0.1) as usize).min(11); hist[b] += 1; rho[b] += d; }
-    for b in 0..12 { eprintln!("layer {b}: {} particles, mean rho {:.1}", hist[b], rho[b] / hist[b].max(1) as f64); }
-    eprintln!("on wall {on_wall} zmax {zmax}");
-    let (mut sz, mut sp, mut szz, mut szp, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let mut rho_in = 0.0;
-    for i in 0..particles.len() {
-        let x = particles.position[i];
-        if x.x > h && x.x < width - h && x.y > h && x.y < width - h && x.z > 2.0 * h && x.z < zmax - 2.0 * h {
-            let p = particles.pressure[i];
-            sz += x.z; sp += p; szz += x.z * x.z; szp += x.z * p; cnt += 1.0; rho_in += particles.density[i];
-        }
-    }
-    let slope = (cnt * szp - sz * sp) / (cnt * szz - sz * sz);
-    let icpt = (sp - slope * sz) / cnt;
-    eprintln!("slope {slope} (ref -9810) zero at {} n {cnt} rho_in {}", -icpt / slope, rho_in / cnt);
-    panic!();
 }

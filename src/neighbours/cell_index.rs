@@ -20,11 +20,13 @@
 //! identity.
 
 use super::radix_sort::RadixSorter;
-use super::{bits_above, CellGrid, NeighbourError, NeighbourLists};
+use super::{bits_above, push_within, CellGrid, NeighbourError, NeighbourLists};
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
-/// 9 contiguous particle ranges `(start, end)` of the sorted order: a cell's 27 neighbours.
+/// 9 contiguous particle ranges `(start, end)` of the sorted order: a cell's 27 neighbours,
+/// slot `3 (dk + 1) + (dj + 1)` for the row of cells `(i−1..=i+1, j + dj, k + dk)`; empty
+/// beyond the grid.
 type CellRows = [(u32, u32); 9];
 
 pub(crate) struct CellIndex {
@@ -46,6 +48,13 @@ pub(crate) struct CellIndex {
     /// The non-empty cell of each sorted particle.
     cell_of: Vec<u32>,
     cell_rows: Vec<CellRows>,
+    /// Neighbours after each particle in the sorted order (the half stencil).
+    upper: NeighbourLists,
+    /// The transpose of `upper`: `lower[lower_start[q]..lower_start[q + 1]]` are q's earlier
+    /// neighbours, ascending.
+    lower: Vec<u32>,
+    lower_start: Vec<u32>,
+    lower_cursor: Vec<u32>,
 }
 
 impl CellIndex {
@@ -66,6 +75,10 @@ impl CellIndex {
             cell_start: Vec::new(),
             cell_of: Vec::new(),
             cell_rows: Vec::new(),
+            upper: NeighbourLists::default(),
+            lower: Vec::new(),
+            lower_start: Vec::new(),
+            lower_cursor: Vec::new(),
         }
     }
 
@@ -172,17 +185,65 @@ impl CellIndex {
         let h2 = self.grid.support_radius_sq;
         let cell_of = &self.cell_of;
         let cell_rows = &self.cell_rows;
-        lists.fill(n, |p, chunk| {
+        let grid = &self.grid;
+        let h = 1.0 / grid.inverse_cell;
+        // Half the stencil: only neighbours after p in the sorted order. Rows 0..4 (k − 1, and
+        // j − 1 at k) hold only cells of lower code, hence only earlier particles; the own row
+        // is scanned from p + 1. The earlier neighbours come from the transpose below, so each
+        // pair is tested once.
+        let upper = &mut self.upper;
+        upper.fill(n, |p, chunk| {
             let x = sorted[p];
-            for &(start, end) in &cell_rows[cell_of[p] as usize] {
-                chunk.candidates += (end - start) as u64;
-                for q in start..end {
-                    if (x - sorted[q as usize]).norm_squared() < h2 && q as usize != p {
-                        chunk.indices.push(q);
-                    }
+            // Distances from x to the faces of its cell across y and z: a corner row
+            // (j + 1, k + 1) whose nearest edge is farther than h holds no neighbour.
+            let fy = (x.y - grid.origin.y) * grid.inverse_cell;
+            let fz = (x.z - grid.origin.z) * grid.inverse_cell;
+            let (ly, lz) = ((fy - fy.floor()) * h, (fz - fz.floor()) * h);
+            let gaps_y = [ly * ly, 0.0, (h - ly) * (h - ly)];
+            let gaps_z = [lz * lz, 0.0, (h - lz) * (h - lz)];
+            let rows = &cell_rows[cell_of[p] as usize];
+            for (r, &(start, end)) in rows.iter().enumerate().skip(4) {
+                let start = if r == 4 { p as u32 + 1 } else { start };
+                if start >= end || gaps_z[r / 3] + gaps_y[r % 3] >= h2 {
+                    continue;
                 }
+                chunk.candidates += (end - start) as u64;
+                let range = &sorted[start as usize..end as usize];
+                push_within(&x, range, start, u32::MAX, h2, &mut chunk.indices);
             }
         });
+
+        // Transpose: the earlier neighbours of q are the p < q whose upper list holds q,
+        // gathered in ascending p (sequential: one pass over the half pairs).
+        self.lower_start.clear();
+        self.lower_start.resize(n + 1, 0);
+        for p in 0..n {
+            for &q in self.upper.neighbours(p) {
+                self.lower_start[q as usize + 1] += 1;
+            }
+        }
+        for q in 0..n {
+            self.lower_start[q + 1] += self.lower_start[q];
+        }
+        self.lower_cursor.clear();
+        self.lower_cursor.extend_from_slice(&self.lower_start[..n]);
+        self.lower.resize(self.lower_start[n] as usize, 0);
+        for p in 0..n {
+            for &q in self.upper.neighbours(p) {
+                let slot = &mut self.lower_cursor[q as usize];
+                self.lower[*slot as usize] = p as u32;
+                *slot += 1;
+            }
+        }
+
+        let (upper, lower, lower_start) = (&self.upper, &self.lower, &self.lower_start);
+        lists.fill(n, |p, chunk| {
+            let earlier = &lower[lower_start[p] as usize..lower_start[p + 1] as usize];
+            chunk.indices.extend_from_slice(earlier);
+            chunk.indices.extend_from_slice(upper.neighbours(p));
+        });
+        // Pair tests made: those of the half stencil.
+        lists.set_candidates(self.upper.candidate_count());
     }
 
     /// The 9 particle ranges of the neighbour cells of the cell with `code`.
@@ -194,15 +255,19 @@ impl CellIndex {
         let k = (code >> (self.x_bits + self.y_bits)) as u32;
         let largest = self.grid.largest();
         let mut rows = [(0u32, 0u32); 9];
-        let mut r = 0;
-        for nk in k.saturating_sub(1)..=(k + 1).min(largest[2]) {
-            for nj in j.saturating_sub(1)..=(j + 1).min(largest[1]) {
+        for (dk, nk) in [k.wrapping_sub(1), k, k + 1].into_iter().enumerate() {
+            if nk > largest[2] {
+                continue; // wrapped below 0 or beyond the grid
+            }
+            for (dj, nj) in [j.wrapping_sub(1), j, j + 1].into_iter().enumerate() {
+                if nj > largest[1] {
+                    continue;
+                }
                 let low = self.code([i.saturating_sub(1), nj, nk]);
                 let high = self.code([(i + 1).min(largest[0]), nj, nk]);
                 let first = self.cell_codes.partition_point(|&c| c < low);
                 let last = self.cell_codes.partition_point(|&c| c <= high);
-                rows[r] = (self.cell_start[first], self.cell_start[last]);
-                r += 1;
+                rows[dk * 3 + dj] = (self.cell_start[first], self.cell_start[last]);
             }
         }
         rows

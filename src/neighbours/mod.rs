@@ -189,6 +189,15 @@ impl NeighbourLists {
             .sum()
     }
 
+    /// Records the pair tests of a method that did not make them row by row (stored on the
+    /// first chunk).
+    fn set_candidates(&mut self, candidates: u64) {
+        let chunks = self.len.div_ceil(CHUNK);
+        for (c, chunk) in self.chunks[..chunks].iter_mut().enumerate() {
+            chunk.candidates = if c == 0 { candidates } else { 0 };
+        }
+    }
+
     /// Fills the lists in parallel, chunk by chunk: `row(i, chunk)` pushes the neighbours of
     /// particle `i` onto `chunk.indices` (ascending) and adds its pair tests to
     /// `chunk.candidates`.
@@ -209,6 +218,52 @@ impl NeighbourLists {
                 }
             });
     }
+}
+
+/// Appends to `out` the indices `first + q` of the `candidates[q]` closer than `h` to `x`
+/// (`|x − y|² < h²`), except `exclude`, ascending. Branch-free: only one in six candidates of a
+/// cell search is a neighbour, so a branch would mispredict often.
+#[inline(always)]
+pub(crate) fn push_within(
+    x: &Vec3,
+    candidates: &[Vec3],
+    first: u32,
+    exclude: u32,
+    h2: f64,
+    out: &mut Vec<u32>,
+) {
+    let base = out.len();
+    out.resize(base + candidates.len(), 0);
+    let slots = &mut out[base..];
+    let mut written = 0;
+    for (q, y) in candidates.iter().enumerate() {
+        let index = first + q as u32;
+        slots[written] = index;
+        written += ((x - y).norm_squared() < h2 && index != exclude) as usize;
+    }
+    out.truncate(base + written);
+}
+
+/// [`push_within`] for candidates stored in another order: appends `ids[q]` for the
+/// `candidates[q]` closer than `h`, except `exclude` (not sorted: the caller sorts).
+#[inline(always)]
+pub(crate) fn push_within_mapped(
+    x: &Vec3,
+    candidates: &[Vec3],
+    ids: &[u32],
+    exclude: u32,
+    h2: f64,
+    out: &mut Vec<u32>,
+) {
+    let base = out.len();
+    out.resize(base + candidates.len(), 0);
+    let slots = &mut out[base..];
+    let mut written = 0;
+    for (y, &id) in candidates.iter().zip(ids) {
+        slots[written] = id;
+        written += ((x - y).norm_squared() < h2 && id != exclude) as usize;
+    }
+    out.truncate(base + written);
 }
 
 /// Cubic cells of side `h` over the domain, anchored at its minimum corner.
@@ -270,7 +325,7 @@ pub(crate) fn bits_above(value: u64) -> u32 {
 }
 
 enum Method {
-    CellIndex(cell_index::CellIndex),
+    CellIndex(Box<cell_index::CellIndex>),
     SpatialHash(spatial_hash::SpatialHash),
     UniformGrid(uniform_grid::UniformGrid),
     AllPairs,
@@ -308,7 +363,7 @@ impl NeighbourSearch {
                 let search = cell_index::CellIndex::new(grid);
                 // Even one particle needs one bit.
                 search.check_budget(1, support_radius, domain_size)?;
-                Method::CellIndex(search)
+                Method::CellIndex(Box::new(search))
             }
             NeighbourMethod::SpatialHash => {
                 Method::SpatialHash(spatial_hash::SpatialHash::new(grid))

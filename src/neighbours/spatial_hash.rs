@@ -10,7 +10,7 @@
 //! What it does not do: depend on the domain's size (memory is O(N)); cell coordinates are
 //! still clamped to the domain box like the other methods, so the sets agree exactly.
 
-use super::{CellGrid, NeighbourLists};
+use super::{push_within_mapped, CellGrid, NeighbourLists};
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
@@ -109,14 +109,14 @@ impl SpatialHash {
                         let start = this.bucket_start[bucket as usize] as usize;
                         let end = this.bucket_start[bucket as usize + 1] as usize;
                         chunk.candidates += (end - start) as u64;
-                        for q in start..end {
-                            if (x - this.by_bucket_positions[q]).norm_squared() < h2 {
-                                let other = this.by_bucket[q];
-                                if other as usize != p {
-                                    chunk.indices.push(other);
-                                }
-                            }
-                        }
+                        push_within_mapped(
+                            &x,
+                            &this.by_bucket_positions[start..end],
+                            &this.by_bucket[start..end],
+                            p as u32,
+                            h2,
+                            &mut chunk.indices,
+                        );
                     }
                 }
             }

@@ -10,7 +10,7 @@
 //! What it does not do: scale to huge sparse domains: its memory is one `u32` per cell of the
 //! domain, refused above `MAX_GRID_CELLS` by `NeighbourSearch::new`.
 
-use super::{CellGrid, NeighbourLists};
+use super::{push_within_mapped, CellGrid, NeighbourLists};
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
@@ -96,14 +96,14 @@ impl UniformGrid {
                     let start = this.cell_start[low] as usize;
                     let end = this.cell_start[high + 1] as usize;
                     chunk.candidates += (end - start) as u64;
-                    for q in start..end {
-                        if (x - this.by_cell_positions[q]).norm_squared() < h2 {
-                            let other = this.by_cell[q];
-                            if other as usize != p {
-                                chunk.indices.push(other);
-                            }
-                        }
-                    }
+                    push_within_mapped(
+                        &x,
+                        &this.by_cell_positions[start..end],
+                        &this.by_cell[start..end],
+                        p as u32,
+                        h2,
+                        &mut chunk.indices,
+                    );
                 }
             }
             chunk.indices[first..].sort_unstable();

@@ -109,6 +109,7 @@ pub struct Solver {
     keep: Vec<bool>,
     permute_scratch: PermuteScratch,
     energy_chunks: Vec<f64>,
+    quotients: muller2003::Quotients,
     last: StepStats,
 }
 
@@ -135,6 +136,7 @@ impl Solver {
             keep: Vec::new(),
             permute_scratch: PermuteScratch::default(),
             energy_chunks: Vec::new(),
+            quotients: muller2003::Quotients::default(),
             last: StepStats::default(),
         })
     }
@@ -174,11 +176,19 @@ impl Solver {
     /// If particles were added since [`initialise`](Self::initialise) beyond what the
     /// cell-index keys can hold: call `initialise` after adding particles, it reports this as
     /// an error.
-    pub fn step(&mut self, particles: &mut Particles, dt: f64, collider: &dyn Collider) -> StepStats {
+    pub fn step(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+    ) -> StepStats {
         if self.acceleration.len() != particles.len() {
             // Particles were added or removed by the caller: start from a consistent state.
             if let Err(error) = self.update(particles) {
-                panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+                panic!(
+                    "{}: call Solver::initialise after adding particles",
+                    crate::cli::chain(&error)
+                );
             }
         }
         let half = 0.5 * dt;
@@ -198,7 +208,10 @@ impl Solver {
         );
         let removed = self.remove_outside(particles);
         if let Err(error) = self.update_forces(particles) {
-            panic!("{}: call Solver::initialise after adding particles", crate::cli::chain(&error));
+            panic!(
+                "{}: call Solver::initialise after adding particles",
+                crate::cli::chain(&error)
+            );
         }
         kick(&mut particles.velocity, &self.acceleration, half);
         self.measure(particles);
@@ -230,16 +243,17 @@ impl Solver {
             &mut particles.pressure,
         );
         self.acceleration.resize(particles.len(), Vec3::zeros());
-        muller2003::accelerations(
-            &self.params,
-            &self.kernels,
+        self.quotients
+            .update(&particles.density, &particles.pressure);
+        let state = muller2003::State {
             lists,
-            &particles.position,
-            &particles.velocity,
-            &particles.density,
-            &particles.pressure,
-            &mut self.acceleration,
-        );
+            positions: &particles.position,
+            velocities: &particles.velocity,
+            density: &particles.density,
+            pressure: &particles.pressure,
+            quotients: &self.quotients,
+        };
+        muller2003::accelerations(&self.params, &self.kernels, &state, &mut self.acceleration);
         Ok(())
     }
 
@@ -268,7 +282,12 @@ impl Solver {
         particles
             .velocity
             .par_chunks(CHUNK)
-            .map(|chunk| chunk.iter().map(|v| 0.5 * m * v.norm_squared()).sum::<f64>())
+            .map(|chunk| {
+                chunk
+                    .iter()
+                    .map(|v| 0.5 * m * v.norm_squared())
+                    .sum::<f64>()
+            })
             .collect_into_vec(&mut self.energy_chunks);
         self.last.kinetic_energy = self.energy_chunks.iter().sum();
     }

@@ -33,6 +33,30 @@ use crate::kernels::Kernels;
 use crate::neighbours::NeighbourLists;
 use rayon::prelude::*;
 
+/// Per-particle quotients the pair loop of the force pass would otherwise divide for again
+/// and again (once per particle instead of once per pair).
+#[derive(Default, Debug)]
+pub(crate) struct Quotients {
+    /// `1 / ρ_j`.
+    inverse_density: Vec<f64>,
+    /// `p_j / ρ_j`.
+    pressure_ratio: Vec<f64>,
+}
+
+impl Quotients {
+    pub fn update(&mut self, density: &[f64], pressure: &[f64]) {
+        density
+            .par_iter()
+            .map(|rho| 1.0 / rho)
+            .collect_into_vec(&mut self.inverse_density);
+        pressure
+            .par_iter()
+            .zip(self.inverse_density.par_iter())
+            .map(|(p, inv)| p * inv)
+            .collect_into_vec(&mut self.pressure_ratio);
+    }
+}
+
 /// Eq 4 and the equation of state, into `density` and `pressure`.
 pub(crate) fn density_and_pressure(
     params: &FluidParameters,
@@ -55,9 +79,7 @@ pub(crate) fn density_and_pressure(
                 sum += kernels.poly6((x - positions[j as usize]).norm_squared());
             }
             *rho = m * sum;
-            *p = params
-                .equation_of_state
-                .pressure(*rho, params.rest_density);
+            *p = params.equation_of_state.pressure(*rho, params.rest_density);
         });
 }
 
@@ -75,15 +97,21 @@ struct ForceTerms<'a> {
     gravity: Vec3,
 }
 
+/// What the force pass reads.
+pub(crate) struct State<'a> {
+    pub lists: &'a NeighbourLists,
+    pub positions: &'a [Vec3],
+    pub velocities: &'a [Vec3],
+    pub density: &'a [f64],
+    pub pressure: &'a [f64],
+    pub quotients: &'a Quotients,
+}
+
 /// Eq 10 into `acceleration`.
 pub(crate) fn accelerations(
     params: &FluidParameters,
     kernels: &Kernels,
-    lists: &NeighbourLists,
-    positions: &[Vec3],
-    velocities: &[Vec3],
-    density: &[f64],
-    pressure: &[f64],
+    state: &State,
     acceleration: &mut [Vec3],
 ) {
     let h = params.support_radius;
@@ -96,13 +124,6 @@ pub(crate) fn accelerations(
         tension_coefficient: params.surface_tension.map_or(0.0, |t| t.coefficient),
         tension_threshold: params.surface_tension.map_or(0.0, |t| t.threshold),
         gravity: params.gravity,
-    };
-    let state = State {
-        lists,
-        positions,
-        velocities,
-        density,
-        pressure,
     };
     // Monomorphised variants: a feature that is off costs nothing in the pair loop.
     let row: fn(&ForceTerms, &State, usize) -> Vec3 = match (
@@ -117,15 +138,7 @@ pub(crate) fn accelerations(
     acceleration
         .par_iter_mut()
         .enumerate()
-        .for_each(|(i, a)| *a = row(&terms, &state, i));
-}
-
-struct State<'a> {
-    lists: &'a NeighbourLists,
-    positions: &'a [Vec3],
-    velocities: &'a [Vec3],
-    density: &'a [f64],
-    pressure: &'a [f64],
+        .for_each(|(i, a)| *a = row(&terms, state, i));
 }
 
 #[inline(always)]
@@ -152,8 +165,7 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
         let j = j as usize;
         let x_ij = x_i - s.positions[j];
         let r_sq = x_ij.norm_squared();
-        let rho_j = s.density[j];
-        let inverse_rho_j = 1.0 / rho_j;
+        let inverse_rho_j = s.quotients.inverse_density[j];
         if TENSION {
             normal += k.poly6_gradient(&x_ij, r_sq) * inverse_rho_j;
             curvature += k.poly6_laplacian(r_sq) * inverse_rho_j;
@@ -164,12 +176,14 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
         }
         let r = r_sq.sqrt();
         let gradient = x_ij * k.spiky_gradient_factor(r);
-        pressure_sum += gradient * ((p_i + s.pressure[j]) * inverse_rho_j);
+        // (p_i + p_j) / ρ_j without a division per pair.
+        pressure_sum += gradient * (p_i * inverse_rho_j + s.quotients.pressure_ratio[j]);
         let v_j = s.velocities[j];
         viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
         if ARTIFICIAL {
             let approach = (v_i - v_j).dot(&x_ij);
             if approach < 0.0 {
+                let rho_j = s.density[j];
                 let pi = -t.artificial * approach / ((r_sq + t.epsilon) * 0.5 * (rho_i + rho_j));
                 artificial_sum += gradient * pi;
             }
@@ -224,16 +238,17 @@ mod tests {
         let pressure: Vec<f64> = positions.iter().map(|x| gradient * x.z).collect();
         let velocities = vec![Vec3::zeros(); positions.len()];
         let mut acceleration = vec![Vec3::zeros(); positions.len()];
-        accelerations(
-            &params,
-            &kernels,
-            &lists,
-            &positions,
-            &velocities,
-            &density,
-            &pressure,
-            &mut acceleration,
-        );
+        let mut quotients = Quotients::default();
+        quotients.update(&density, &pressure);
+        let state = State {
+            lists: &lists,
+            positions: &positions,
+            velocities: &velocities,
+            density: &density,
+            pressure: &pressure,
+            quotients: &quotients,
+        };
+        accelerations(&params, &kernels, &state, &mut acceleration);
         let centre = 7 + n * (7 + n * 7);
         // On a lattice the force is −G/ρ0 times the lattice moment M = s³ Σ_j z_j² |∇W(r_j)|/r_j
         // of the spiky gradient, which the integral makes 1; summed independently (by hand, in
@@ -242,7 +257,10 @@ mod tests {
         // Eq 14 would give half of this. Tolerance 1e-5 relative: M is quoted to 6 digits.
         let expected = -gradient / params.rest_density * 0.949828;
         let a = acceleration[centre];
-        assert!((a.z - expected).abs() < 1e-5 * expected.abs(), "{a:?} vs {expected}");
+        assert!(
+            (a.z - expected).abs() < 1e-5 * expected.abs(),
+            "{a:?} vs {expected}"
+        );
         assert!(a.x.abs() < 1e-9 && a.y.abs() < 1e-9, "{a:?}");
     }
 }

@@ -109,19 +109,24 @@ impl FluidParameters {
         positive("particle_mass", self.particle_mass, "kg")?;
         positive("support_radius", self.support_radius, "m")?;
         non_negative("viscosity", self.viscosity, "Pa·s")?;
-        non_negative("artificial_viscosity", self.artificial_viscosity, "(dimensionless)")?;
+        non_negative(
+            "artificial_viscosity",
+            self.artificial_viscosity,
+            "(dimensionless)",
+        )?;
         if let Some(tension) = &self.surface_tension {
             non_negative("surface_tension.coefficient", tension.coefficient, "N/m")?;
             non_negative("surface_tension.threshold", tension.threshold, "1/m")?;
         }
-        self.equation_of_state
-            .validate()
-            .map_err(|message| {
-                let (field, expected) = message.split_once(": expected ").unwrap_or(("", &message));
-                (format!("equation_of_state.{field}"), expected.to_string())
-            })?;
+        self.equation_of_state.validate().map_err(|message| {
+            let (field, expected) = message.split_once(": expected ").unwrap_or(("", &message));
+            (format!("equation_of_state.{field}"), expected.to_string())
+        })?;
         if !self.gravity.iter().all(|g| g.is_finite()) {
-            return Err(("gravity".into(), format!("finite m/s², got {:?}", self.gravity)));
+            return Err((
+                "gravity".into(),
+                format!("finite m/s², got {:?}", self.gravity),
+            ));
         }
         Ok(())
     }

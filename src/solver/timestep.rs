@@ -54,7 +54,13 @@ mod tests {
         // A huge acceleration makes the force limit bind: 0.2 · √(0.02 / 1e6) ≈ 2.83e-5.
         let dt = time_step(&stepping, &params, 5.0, 1e6);
         assert!((dt - 0.2 * (0.02f64 / 1e6).sqrt()).abs() < 1e-15, "{dt}");
-        assert_eq!(time_step(&TimeStepping::adaptive(1e-5), &params, 0.0, 0.0), 1e-5);
-        assert_eq!(time_step(&TimeStepping::Fixed { dt: 0.3 }, &params, 9.0, 9.0), 0.3);
+        assert_eq!(
+            time_step(&TimeStepping::adaptive(1e-5), &params, 0.0, 0.0),
+            1e-5
+        );
+        assert_eq!(
+            time_step(&TimeStepping::Fixed { dt: 0.3 }, &params, 9.0, 9.0),
+            0.3
+        );
     }
 }

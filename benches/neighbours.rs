@@ -1,0 +1,238 @@
+//! Benchmarks of the SPH core; prints figures, asserts nothing about time.
+//!
+//! 1. The paper's Fig 2 (METHOD.md section 5): 15 000 uniformly random particles, h = 1, in a
+//!    cube of side 2 to 15; the time of each neighbour search (build + lists, median of several
+//!    runs) and the pair ratio (candidate pairs of the cell methods / N², as in the paper, and
+//!    the neighbour pairs / N²).
+//! 2. Throughput of the whole solver step on a dam break (cell indexing): particle-steps per
+//!    second at 10 k and 100 k particles (1 M with `FLOODSPH_BENCH_MILLION=1`), with the mean
+//!    neighbour count.
+//!
+//! Run: `cargo bench --bench neighbours` (set `RAYON_NUM_THREADS` to pin the thread count).
+
+use floodsph::collision::{Collider, CollisionStats};
+use floodsph::geometry::Vec3;
+use floodsph::neighbours::{NeighbourMethod, NeighbourSearch};
+use floodsph::particles::Particles;
+use floodsph::solver::{lattice_block, FluidParameters, Solver, TimeStepping};
+use std::time::Instant;
+
+struct Random(u64);
+impl Random {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+    }
+}
+
+/// CPU seconds used by this process so far (user + system, all threads), from
+/// /proc/self/stat at its 10 ms tick; 0 where that file does not exist. On a shared machine the
+/// CPU time per step divided by the thread count estimates the wall time an idle machine gives.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |k: usize| {
+        fields
+            .get(k)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+fn median(mut samples: Vec<f64>) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+fn figure_2() {
+    let n = 15_000;
+    println!("Fig 2: {n} random particles, h = 1, median time of build + lists (ms)");
+    println!(
+        "{:>5} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11}",
+        "side", "pair ratio", "nbr ratio", "cell-index", "hash", "grid", "all-pairs"
+    );
+    for side in 2..=15 {
+        let mut random = Random(side as u64);
+        let points: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(random.next(), random.next(), random.next()) * side as f64)
+            .collect();
+        let (min, max) = (Vec3::zeros(), Vec3::repeat(side as f64));
+        let mut times = Vec::new();
+        let mut ratios = (0.0, 0.0);
+        for method in NeighbourMethod::ALL {
+            let mut search = NeighbourSearch::new(method, 1.0, min, max).unwrap();
+            search.reserve(n).unwrap();
+            let runs = if method == NeighbourMethod::AllPairs {
+                3
+            } else {
+                21
+            };
+            let mut samples = Vec::new();
+            for _ in 0..runs {
+                let start = Instant::now();
+                let lists = search.build(&points).unwrap();
+                std::hint::black_box(lists.pair_count());
+                samples.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            if method == NeighbourMethod::CellIndex {
+                let lists = search.lists();
+                let n2 = (n * n) as f64;
+                ratios = (
+                    lists.candidate_count() as f64 / n2,
+                    lists.pair_count() as f64 / n2,
+                );
+            }
+            times.push(median(samples));
+        }
+        println!(
+            "{side:>5} {:>11.4} {:>11.4} {:>11.3} {:>11.3} {:>11.3} {:>11.3}",
+            ratios.0, ratios.1, times[0], times[1], times[2], times[3]
+        );
+    }
+}
+
+/// The tank's walls: Monaghan's (1994) repulsive boundary within r0 = s/2, as in
+/// tests/sph_physics.rs.
+struct Tank {
+    min: Vec3,
+    max: Vec3,
+    range: f64,
+    strength: f64,
+}
+
+impl Tank {
+    fn repulsion(&self, r: f64) -> f64 {
+        if r >= self.range {
+            return 0.0;
+        }
+        let r = r.max(0.05 * self.range);
+        let q = self.range / r;
+        self.strength * (q.powi(12) - q.powi(4)) / r
+    }
+}
+
+impl Collider for Tank {
+    fn resolve(&self, _: &[Vec3], x: &mut [Vec3], v: &mut [Vec3], dt: f64) -> CollisionStats {
+        use rayon::prelude::*;
+        let corrected = x
+            .par_iter_mut()
+            .zip(v.par_iter_mut())
+            .map(|(x, v)| {
+                let mut hit = false;
+                for a in 0..3 {
+                    if x[a] < self.min[a] {
+                        x[a] = self.min[a];
+                        v[a] = v[a].max(0.0);
+                    }
+                    if x[a] > self.max[a] {
+                        x[a] = self.max[a];
+                        v[a] = v[a].min(0.0);
+                    }
+                    let push =
+                        self.repulsion(x[a] - self.min[a]) - self.repulsion(self.max[a] - x[a]);
+                    if push != 0.0 {
+                        v[a] += push * dt;
+                        hit = true;
+                    }
+                }
+                hit as usize
+            })
+            .sum();
+        CollisionStats { corrected }
+    }
+}
+
+fn dam_break(target: usize) {
+    // A water column 0.5 wide, 0.5 deep and 1 high at one end of a 2 × 0.5 × 1.2 m tank.
+    let column = Vec3::new(0.5, 0.5, 1.0);
+    let s = (column.x * column.y * column.z / target as f64).cbrt();
+    let points = lattice_block(Vec3::zeros(), column, s);
+    let mut particles = Particles::at_rest(points, 1000.0);
+    let params = FluidParameters::water(s, 30.0);
+    let tank = Tank {
+        min: Vec3::zeros(),
+        max: Vec3::new(2.0, 0.5, 1.2),
+        range: 0.5 * s,
+        strength: 5.0 * 9.81 * column.z,
+    };
+    let mut solver = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::repeat(-0.1),
+        Vec3::new(2.1, 0.6, 1.3),
+    )
+    .unwrap();
+    solver.initialise(&mut particles).unwrap();
+    let stepping = TimeStepping::adaptive(1e-3);
+    let warm_up = 10;
+    let steps = if target >= 1_000_000 { 20 } else { 100 };
+    let mut pairs = 0.0;
+    let mut time = 0.0;
+    let mut start = Instant::now();
+    let mut cpu_start = 0.0;
+    for step in 0..warm_up + steps {
+        if step == warm_up {
+            start = Instant::now();
+            cpu_start = cpu_seconds();
+        }
+        let dt = solver.next_dt(&stepping);
+        let stats = solver.step(&mut particles, dt, &tank);
+        time += dt;
+        if step >= warm_up {
+            pairs += stats.mean_neighbours();
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu_start;
+    let threads = rayon::current_num_threads() as f64;
+    println!(
+        "{:>9} {:>9.4} {:>9} {:>12.2} {:>14.3} {:>12.2} {:>16.3} {:>10.1} {:>9.3}",
+        particles.len(),
+        s,
+        steps,
+        elapsed / steps as f64 * 1e3,
+        particles.len() as f64 * steps as f64 / elapsed / 1e6,
+        cpu / steps as f64 * 1e3,
+        particles.len() as f64 * steps as f64 / (cpu / threads) / 1e6,
+        pairs / steps as f64,
+        time
+    );
+}
+
+fn main() {
+    println!("threads: {}", rayon::current_num_threads());
+    let only = std::env::var("FLOODSPH_BENCH_ONLY").unwrap_or_default();
+    if only != "dam-break" {
+        figure_2();
+        println!();
+    }
+    if only == "fig2" {
+        return;
+    }
+    println!("Dam break (cell-index, h = 2 s, Tait c = 30 m/s, adaptive dt), timed after 10 steps");
+    println!(
+        "{:>9} {:>9} {:>9} {:>12} {:>14} {:>12} {:>16} {:>10} {:>9}",
+        "particles",
+        "s (m)",
+        "steps",
+        "ms/step",
+        "M part-step/s",
+        "CPU ms/step",
+        "M p-s/s by CPU",
+        "mean nbrs",
+        "t (s)"
+    );
+    dam_break(10_000);
+    dam_break(100_000);
+    if std::env::var_os("FLOODSPH_BENCH_MILLION").is_some() {
+        dam_break(1_000_000);
+    }
+}
