@@ -2,8 +2,8 @@
 //!
 //! 1. The paper's Fig 2 (METHOD.md section 5): 15 000 uniformly random particles, h = 1, in a
 //!    cube of side 2 to 15; the time of each neighbour search (build + lists, median of several
-//!    runs) and the pair ratio (candidate pairs of the cell methods / N², as in the paper, and
-//!    the neighbour pairs / N²).
+//!    runs) and the pair ratio (candidate pairs in the 27 cells around each particle / N², as
+//!    in the paper, and the neighbour pairs / N²).
 //! 2. Throughput of the whole solver step on a dam break (cell indexing): particle-steps per
 //!    second at 10 k and 100 k particles (1 M with `FLOODSPH_BENCH_MILLION=1`), with the mean
 //!    neighbour count.
@@ -82,7 +82,9 @@ fn figure_2() {
                 std::hint::black_box(lists.pair_count());
                 samples.push(start.elapsed().as_secs_f64() * 1e3);
             }
-            if method == NeighbourMethod::CellIndex {
+            // The paper's pair ratio counts the pairs of adjacent cells (the full 27-cell
+            // stencil, which the dense grid scans; cell indexing scans half of it).
+            if method == NeighbourMethod::UniformGrid {
                 let lists = search.lists();
                 let n2 = (n * n) as f64;
                 ratios = (

@@ -74,6 +74,14 @@ impl Kernels {
         -self.spiky_gradient * d * d / r
     }
 
+    /// [`spiky_gradient_factor`](Self::spiky_gradient_factor) for a caller that already has
+    /// `1/r`.
+    #[inline(always)]
+    pub fn spiky_gradient_factor_with_inverse(&self, r: f64, inverse_r: f64) -> f64 {
+        let d = self.support_radius - r;
+        -self.spiky_gradient * d * d * inverse_r
+    }
+
     /// Spiky gradient with respect to `x_i`, for `r⃗ = x_i − x_j` at distance `r > 0`.
     #[inline(always)]
     pub fn spiky_gradient(&self, r_vec: &Vec3, r: f64) -> Vec3 {

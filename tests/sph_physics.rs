@@ -3,6 +3,7 @@
 //! at any thread count (METHOD.md section 1).
 
 use floodsph::collision::{Collider, CollisionStats, NoCollider};
+use floodsph::eos::EquationOfState;
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
 use floodsph::solver::{
@@ -348,4 +349,79 @@ fn interpolate(table: &[(f64, f64)], z: f64) -> f64 {
         .clamp(1, table.len() - 1);
     let ((z0, p0), (z1, p1)) = (table[k - 1], table[k]);
     p0 + (p1 - p0) * (z - z0) / (z1 - z0)
+}
+
+#[test]
+fn particles_leaving_the_domain_are_removed_and_counted() {
+    // Two particles far apart (no neighbours, no gravity): one drifts out through +x within
+    // the step, the other stays; a third starts outside and is dropped by initialise.
+    let mut particles = Particles::at_rest(
+        vec![
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::new(0.95, 0.1, 0.1),
+            Vec3::new(2.0, 0.5, 0.5),
+        ],
+        1000.0,
+    );
+    particles.velocity[1] = Vec3::new(1.0, 0.0, 0.0);
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.gravity = Vec3::zeros();
+    let mut solver = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
+    )
+    .unwrap();
+    assert_eq!(solver.initialise(&mut particles).unwrap().removed, 1);
+    let stats = solver.step(&mut particles, 0.1, &NoCollider);
+    assert_eq!((stats.removed, stats.particles), (1, 1));
+    assert_eq!(particles.id[0].0, 0);
+}
+
+#[test]
+fn bad_parameters_name_the_field() {
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.rest_density = -1.0;
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
+    )
+    .err()
+    .unwrap();
+    assert!(error.to_string().contains("rest_density"), "{error}");
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.equation_of_state = EquationOfState::Tait {
+        speed_of_sound: 0.0,
+        gamma: 7.0,
+    };
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
+    )
+    .err()
+    .unwrap();
+    assert_eq!(
+        error.to_string(),
+        "fluid parameter equation_of_state.speed_of_sound: expected a positive number of m/s, got 0"
+    );
+    // The key budget surfaces through the solver with its context.
+    let params = FluidParameters::water(1e-6, 20.0);
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1e3),
+    )
+    .err()
+    .unwrap();
+    let message = floodsph::cli::chain(&error);
+    assert!(
+        message.starts_with("neighbour search: cell-index keys do not fit"),
+        "{message}"
+    );
 }

@@ -12,7 +12,9 @@
 //!   included: `c_s` sums over all particles), `f^s = −σ ∇²c n/|n|` where `|n| > threshold`;
 //! - artificial viscosity (Monaghan 1992), an acceleration, only for approaching pairs:
 //!   `Π_ij = −α c h (v_ij·x_ij) / ((r² + 0.01 h²) ρ̄_ij)`, `a_i −= Σ_j m Π_ij ∇W_spiky`, with `h`
-//!   the support radius and `c` the speed of sound;
+//!   the support radius, `c` the speed of sound and `1/ρ̄_ij = (1/ρ_i + 1/ρ_j) / 2` (the mean of
+//!   the inverses: symmetric like Monaghan's `2 / (ρ_i + ρ_j)`, equal to it to second order in
+//!   the density difference, and free of a division per pair);
 //! - acceleration (Eq 10) `a_i = (f^p + f^v + f^s) / ρ_i + a^Π + g`.
 //!
 //! Every pair term of pressure, viscosity and artificial viscosity is antisymmetric under
@@ -21,10 +23,12 @@
 //! Choice: Eq 14 as printed averages the pressures, `(p_i + p_j) / 2`. In the interior
 //! `Σ_j m/ρ_j ∇W ≈ 0`, so the printed form is `−½ ∇p`: half the pressure gradient, and a
 //! hydrostatic column would settle at twice the true pressure. We drop the ½, which keeps the
-//! symmetry (and momentum conservation) and gives `−∇p`; `pressure_force_is_the_gradient` below
-//! measures both forms on a lattice.
+//! symmetry (and momentum conservation) and gives `−∇p`: `pressure_force_is_the_gradient` below
+//! checks it on a lattice against an independent sum, and the hydrostatic test
+//! (tests/sph_physics.rs) settles at ρ g depth within 3 %, where the printed form would double.
 //!
-//! One square root per pair: the spiky gradient and the viscosity Laplacian share `r`.
+//! Cost per pair: one square root and one division (shared by `1/r` and the artificial
+//! viscosity's `1/(r² + ε)`); `1/ρ_j` and `p_j/ρ_j` are computed once per particle.
 //! What it does not do: find neighbours (`neighbours`), or integrate in time (`solver`).
 
 use super::parameters::FluidParameters;
@@ -102,7 +106,6 @@ pub(crate) struct State<'a> {
     pub lists: &'a NeighbourLists,
     pub positions: &'a [Vec3],
     pub velocities: &'a [Vec3],
-    pub density: &'a [f64],
     pub pressure: &'a [f64],
     pub quotients: &'a Quotients,
 }
@@ -150,14 +153,14 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
     let k = t.kernels;
     let x_i = s.positions[i];
     let v_i = s.velocities[i];
-    let rho_i = s.density[i];
+    let inverse_rho_i = s.quotients.inverse_density[i];
     let p_i = s.pressure[i];
-    let mut pressure_sum = Vec3::zeros();
+    // Pressure and artificial viscosity both act along x_ij: one scalar per pair, one sum.
+    let mut radial_sum = Vec3::zeros();
     let mut viscosity_sum = Vec3::zeros();
-    let mut artificial_sum = Vec3::zeros();
     let mut normal = Vec3::zeros();
     let mut curvature = if TENSION {
-        k.poly6_laplacian(0.0) / rho_i
+        k.poly6_laplacian(0.0) * inverse_rho_i
     } else {
         0.0
     };
@@ -175,31 +178,35 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
             continue;
         }
         let r = r_sq.sqrt();
-        let gradient = x_ij * k.spiky_gradient_factor(r);
-        // (p_i + p_j) / ρ_j without a division per pair.
-        pressure_sum += gradient * (p_i * inverse_rho_j + s.quotients.pressure_ratio[j]);
         let v_j = s.velocities[j];
+        // (p_i + p_j) / (ρ_i ρ_j) without a division per pair.
+        let mut coefficient = (p_i * inverse_rho_j + s.quotients.pressure_ratio[j]) * inverse_rho_i;
+        let inverse_r = if ARTIFICIAL {
+            // One division gives both 1/r and 1/(r² + ε h²).
+            let softened = r_sq + t.epsilon;
+            let q = 1.0 / (r * softened);
+            let approach = (v_i - v_j).dot(&x_ij).min(0.0);
+            let mean_inverse_rho = 0.5 * (inverse_rho_i + inverse_rho_j);
+            coefficient -= t.artificial * approach * (r * q) * mean_inverse_rho;
+            softened * q
+        } else {
+            1.0 / r
+        };
+        radial_sum += x_ij * (k.spiky_gradient_factor_with_inverse(r, inverse_r) * coefficient);
         viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
-        if ARTIFICIAL {
-            let approach = (v_i - v_j).dot(&x_ij);
-            if approach < 0.0 {
-                let rho_j = s.density[j];
-                let pi = -t.artificial * approach / ((r_sq + t.epsilon) * 0.5 * (rho_i + rho_j));
-                artificial_sum += gradient * pi;
-            }
-        }
     }
     let m = t.mass;
-    let mut force = -pressure_sum * m + viscosity_sum * (t.viscosity * m);
+    let mut acceleration =
+        t.gravity - radial_sum * m + viscosity_sum * (t.viscosity * m * inverse_rho_i);
     if TENSION {
         normal *= m;
         curvature *= m;
         let length = normal.norm();
         if length > t.tension_threshold && length > 0.0 {
-            force -= normal * (t.tension_coefficient * curvature / length);
+            acceleration -= normal * (t.tension_coefficient * curvature / length * inverse_rho_i);
         }
     }
-    force / rho_i - artificial_sum * m + t.gravity
+    acceleration
 }
 
 #[cfg(test)]
@@ -244,7 +251,6 @@ mod tests {
             lists: &lists,
             positions: &positions,
             velocities: &velocities,
-            density: &density,
             pressure: &pressure,
             quotients: &quotients,
         };

@@ -13,8 +13,8 @@ use crate::geometry::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Default artificial viscosity α (Monaghan 1992), dimensionless. Measured need: see the
-/// solver's module doc (a dam break at α = 0 is noisy; 0.05 damps the pressure noise without
-/// visibly slowing the surge).
+/// solver's module doc (a dam break at α = 0 blows up to 3.7 × the free-fall speed within
+/// 0.3 s; at 0.05 the fastest particle stays at the free-fall speed).
 pub const DEFAULT_ARTIFICIAL_VISCOSITY: f64 = 0.05;
 
 /// Default CFL number λ_v of [`TimeStepping::Adaptive`], on the support radius `h`
