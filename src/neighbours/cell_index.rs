@@ -11,8 +11,13 @@
 //! for free, and because `x` is the least significant coordinate the three cells
 //! `(i−1..=i+1, j, k)` are consecutive codes, so their particles form one contiguous range of the
 //! sorted order: each cell's 27 neighbour cells are 9 contiguous ranges, found once per cell (not
-//! per particle) with two binary searches each. Walking the ranges in ascending `(k, j)` visits
-//! candidates in ascending sorted index, so the lists come out ordered without sorting.
+//! per particle) with two binary searches each.
+//!
+//! Each pair is tested once (half stencil): a particle scans only the candidates after it in
+//! the sorted order (the rest of its own row and the rows `(j + 1, k)`, `(·, k + 1)`, all in
+//! ascending index), skipping a corner row whose nearest edge is farther than `h`; a
+//! sequential transpose then gives every particle its earlier neighbours, in ascending order,
+//! and the full list is earlier ++ later: ascending without any sort.
 //!
 //! What it does not do: move the caller's particles. It keeps a sorted copy of the positions;
 //! the solver applies [`CellIndex::order`] to its particles (`Particles::permute`), after which
@@ -20,14 +25,15 @@
 //! identity.
 
 use super::radix_sort::RadixSorter;
-use super::{bits_above, push_within, CellGrid, NeighbourError, NeighbourLists};
+use super::{bits_above, write_within, CellGrid, NeighbourError, NeighbourLists};
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
-/// 9 contiguous particle ranges `(start, end)` of the sorted order: a cell's 27 neighbours,
-/// slot `3 (dk + 1) + (dj + 1)` for the row of cells `(i−1..=i+1, j + dj, k + dk)`; empty
+/// 5 contiguous particle ranges `(start, end)` of the sorted order: the half of a cell's 27
+/// neighbour cells that comes after it, rows of cells `(i−1..=i+1, j + dj, k + dk)` for
+/// `(dj, dk)` = (0, 0) (from the cell itself on), (1, 0), (−1, 1), (0, 1), (1, 1); empty
 /// beyond the grid.
-type CellRows = [(u32, u32); 9];
+type CellRows = [(u32, u32); 5];
 
 pub(crate) struct CellIndex {
     grid: CellGrid,
@@ -169,12 +175,13 @@ impl CellIndex {
         }
         self.cell_start.push(n as u32);
 
-        self.cell_rows.resize(self.cell_codes.len(), [(0, 0); 9]);
+        self.cell_rows.resize(self.cell_codes.len(), [(0, 0); 5]);
         let mut rows = std::mem::take(&mut self.cell_rows);
         let this = &*self;
         rows.par_iter_mut()
             .zip(this.cell_codes.par_iter())
-            .for_each(|(rows, &code)| *rows = this.neighbour_rows(code));
+            .enumerate()
+            .for_each(|(cell, (rows, &code))| *rows = this.neighbour_rows(cell, code));
         self.cell_rows = rows;
 
         let sorted: &[Vec3] = if self.identity {
@@ -195,22 +202,36 @@ impl CellIndex {
         upper.fill(n, |p, chunk| {
             let x = sorted[p];
             // Distances from x to the faces of its cell across y and z: a corner row
-            // (j + 1, k + 1) whose nearest edge is farther than h holds no neighbour.
+            // (j ± 1, k + 1) whose nearest edge is farther than h holds no neighbour.
             let fy = (x.y - grid.origin.y) * grid.inverse_cell;
             let fz = (x.z - grid.origin.z) * grid.inverse_cell;
             let (ly, lz) = ((fy - fy.floor()) * h, (fz - fz.floor()) * h);
             let gaps_y = [ly * ly, 0.0, (h - ly) * (h - ly)];
             let gaps_z = [lz * lz, 0.0, (h - lz) * (h - lz)];
             let rows = &cell_rows[cell_of[p] as usize];
-            for (r, &(start, end)) in rows.iter().enumerate().skip(4) {
-                let start = if r == 4 { p as u32 + 1 } else { start };
-                if start >= end || gaps_z[r / 3] + gaps_y[r % 3] >= h2 {
-                    continue;
+            // The rows worth scanning, then one resize of the output for all their candidates.
+            let mut active = [(0u32, 0u32); 5];
+            let (mut count, mut total) = (0, 0);
+            // (dj, dk) + 1 of the rows, as indices into the gaps.
+            const OFFSETS: [(usize, usize); 5] = [(1, 1), (2, 1), (0, 2), (1, 2), (2, 2)];
+            for (r, &(start, end)) in rows.iter().enumerate() {
+                let start = if r == 0 { p as u32 + 1 } else { start };
+                let (dj, dk) = OFFSETS[r];
+                if start < end && gaps_z[dk] + gaps_y[dj] < h2 {
+                    active[count] = (start, end);
+                    count += 1;
+                    total += (end - start) as usize;
                 }
-                chunk.candidates += (end - start) as u64;
-                let range = &sorted[start as usize..end as usize];
-                push_within(&x, range, start, u32::MAX, h2, &mut chunk.indices);
             }
+            chunk.candidates += total as u64;
+            let base = chunk.indices.len();
+            chunk.indices.resize(base + total, 0);
+            let mut written = 0;
+            for &(start, end) in &active[..count] {
+                let range = &sorted[start as usize..end as usize];
+                written += write_within(&x, range, start, h2, &mut chunk.indices[base + written..]);
+            }
+            chunk.indices.truncate(base + written);
         });
 
         // Transpose: the earlier neighbours of q are the p < q whose upper list holds q,
@@ -247,28 +268,38 @@ impl CellIndex {
     }
 
     /// The 9 particle ranges of the neighbour cells of the cell with `code`.
-    fn neighbour_rows(&self, code: u64) -> CellRows {
+    fn neighbour_rows(&self, cell: usize, code: u64) -> CellRows {
         let x_mask = (1u64 << self.x_bits) - 1;
         let y_mask = (1u64 << self.y_bits) - 1;
         let i = (code & x_mask) as u32;
         let j = ((code >> self.x_bits) & y_mask) as u32;
         let k = (code >> (self.x_bits + self.y_bits)) as u32;
         let largest = self.grid.largest();
-        let mut rows = [(0u32, 0u32); 9];
-        for (dk, nk) in [k.wrapping_sub(1), k, k + 1].into_iter().enumerate() {
-            if nk > largest[2] {
+        let mut rows = [(0u32, 0u32); 5];
+        // The own row, from this cell on: its end is at most two non-empty cells further.
+        let high = self.code([(i + 1).min(largest[0]), j, k]);
+        let mut last = cell + 1;
+        while last < self.cell_codes.len() && self.cell_codes[last] <= high {
+            last += 1;
+        }
+        rows[0] = (self.cell_start[cell], self.cell_start[last]);
+        // Rows (j + 1, k), (j − 1..=j + 1, k + 1): all after this cell.
+        let later = &self.cell_codes[cell + 1..];
+        let targets = [
+            (j + 1, k),
+            (j.wrapping_sub(1), k + 1),
+            (j, k + 1),
+            (j + 1, k + 1),
+        ];
+        for (slot, (nj, nk)) in targets.into_iter().enumerate() {
+            if nj > largest[1] || nk > largest[2] {
                 continue; // wrapped below 0 or beyond the grid
             }
-            for (dj, nj) in [j.wrapping_sub(1), j, j + 1].into_iter().enumerate() {
-                if nj > largest[1] {
-                    continue;
-                }
-                let low = self.code([i.saturating_sub(1), nj, nk]);
-                let high = self.code([(i + 1).min(largest[0]), nj, nk]);
-                let first = self.cell_codes.partition_point(|&c| c < low);
-                let last = self.cell_codes.partition_point(|&c| c <= high);
-                rows[dk * 3 + dj] = (self.cell_start[first], self.cell_start[last]);
-            }
+            let low = self.code([i.saturating_sub(1), nj, nk]);
+            let high = self.code([(i + 1).min(largest[0]), nj, nk]);
+            let first = cell + 1 + later.partition_point(|&c| c < low);
+            let last = cell + 1 + later.partition_point(|&c| c <= high);
+            rows[slot + 1] = (self.cell_start[first], self.cell_start[last]);
         }
         rows
     }

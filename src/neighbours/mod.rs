@@ -220,32 +220,29 @@ impl NeighbourLists {
     }
 }
 
-/// Appends to `out` the indices `first + q` of the `candidates[q]` closer than `h` to `x`
-/// (`|x − y|² < h²`), except `exclude`, ascending. Branch-free: only one in six candidates of a
-/// cell search is a neighbour, so a branch would mispredict often.
+/// Writes to the front of `slots` the indices `first + q` of the `candidates[q]` closer than
+/// `h` to `x` (`|x − y|² < h²`), ascending, and returns how many. `slots` must hold
+/// `candidates.len()` entries. Branch-free: only one in six candidates of a cell search is a
+/// neighbour, so a branch would mispredict often.
 #[inline(always)]
-pub(crate) fn push_within(
+pub(crate) fn write_within(
     x: &Vec3,
     candidates: &[Vec3],
     first: u32,
-    exclude: u32,
     h2: f64,
-    out: &mut Vec<u32>,
-) {
-    let base = out.len();
-    out.resize(base + candidates.len(), 0);
-    let slots = &mut out[base..];
+    slots: &mut [u32],
+) -> usize {
+    let slots = &mut slots[..candidates.len()];
     let mut written = 0;
     for (q, y) in candidates.iter().enumerate() {
-        let index = first + q as u32;
-        slots[written] = index;
-        written += ((x - y).norm_squared() < h2 && index != exclude) as usize;
+        slots[written] = first + q as u32;
+        written += ((x - y).norm_squared() < h2) as usize;
     }
-    out.truncate(base + written);
+    written
 }
 
-/// [`push_within`] for candidates stored in another order: appends `ids[q]` for the
-/// `candidates[q]` closer than `h`, except `exclude` (not sorted: the caller sorts).
+/// Appends to `out` the `ids[q]` of the `candidates[q]` closer than `h` to `x`, except
+/// `exclude` (in candidate order: the caller sorts). Branch-free like [`write_within`].
 #[inline(always)]
 pub(crate) fn push_within_mapped(
     x: &Vec3,
