@@ -25,7 +25,8 @@
 //! hydrostatic column would settle at twice the true pressure. We drop the ½, which keeps the
 //! symmetry (and momentum conservation) and gives `−∇p`: `pressure_force_is_the_gradient` below
 //! checks it on a lattice against an independent sum, and the hydrostatic test
-//! (tests/sph_physics.rs) settles at ρ g depth within 3 %, where the printed form would double.
+//! (tests/sph_physics.rs) settles at dp/dz = 1.086 ρ g (the kernel's gradient moment and a
+//! 1 % density excess, explained there), where the printed form would give about twice that.
 //!
 //! Cost per pair: one square root and one division (shared by `1/r` and the artificial
 //! viscosity's `1/(r² + ε)`); `1/ρ_j` and `p_j/ρ_j` are computed once per particle.
