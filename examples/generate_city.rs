@@ -175,7 +175,13 @@ fn main() {
     // OBJ z runs opposite to world y: world y ∈ [0, 2] is OBJ z ∈ [GROUND_Z − 2, GROUND_Z].
     obj.text.push_str("g basin\n");
     obj.building(0.0, 0.0, BASIN_WALL, GROUND_Z, BASIN_HEIGHT);
-    obj.building(BASIN_WALL, 0.0, DISTRICT_X0 - BASIN_WALL, BASIN_WALL, BASIN_HEIGHT);
+    obj.building(
+        BASIN_WALL,
+        0.0,
+        DISTRICT_X0 - BASIN_WALL,
+        BASIN_WALL,
+        BASIN_HEIGHT,
+    );
     obj.building(
         BASIN_WALL,
         GROUND_Z - BASIN_WALL,

@@ -131,11 +131,12 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
                 path: path.clone(),
                 source,
             })?;
-            let mesh = surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles)
-                .map_err(|source| ExportError::ModelNormals {
+            let mesh = surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles).map_err(
+                |source| ExportError::ModelNormals {
                     path: path.clone(),
                     source,
-                })?;
+                },
+            )?;
             Some(mesh)
         }
         None => None,

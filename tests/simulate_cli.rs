@@ -324,7 +324,7 @@ fn blow_up_stops_with_frame_and_time_and_keeps_earlier_frames() {
         .and_then(|s| s.split_whitespace().next())
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no time in `{line}`"));
-    assert!(frame >= 1 && frame <= 10, "{line}");
+    assert!((1..=10).contains(&frame), "{line}");
     // The failing step lies within the frame being computed (frame interval 0.02 s).
     assert!(
         time > (frame - 1) as f64 * 0.02 - 1e-9 && time <= frame as f64 * 0.02 + 1e-9,

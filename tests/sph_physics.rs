@@ -234,6 +234,113 @@ fn byte_identical_at_one_and_two_threads() {
     }
 }
 
+#[test]
+fn hydrostatic_column_settles_to_rho_g_depth() {
+    // Water 1 m deep in a 0.6 × 0.6 m tank at s = 5 cm (h = 2 s, 2 880 particles), Tait
+    // c = 20 m/s (compression at the floor ρgH/(ρ0c²) = 2.5 %), released from rest on a
+    // lattice; α = 0.3 damps the sloshing so it settles within the 3 s simulated. Pressures are
+    // sampled every 20 steps over the last 0.5 s (a time average of the resting state).
+    let s = 0.05;
+    let (width, depth) = (0.6, 1.0);
+    let tank = BoxWalls::tank(Vec3::zeros(), Vec3::new(width, width, 2.0), s, depth);
+    let points = lattice_block(Vec3::zeros(), Vec3::new(width, width, depth), s);
+    let mut particles = Particles::at_rest(points, 1000.0);
+    let mut params = FluidParameters::water(s, 20.0);
+    params.artificial_viscosity = 0.3;
+    let h = params.support_radius;
+    let domain = (Vec3::repeat(-0.1), Vec3::new(0.7, 0.7, 2.1));
+    let mut solver = Solver::new(params, NeighbourMethod::CellIndex, domain.0, domain.1).unwrap();
+    solver.initialise(&mut particles).unwrap();
+
+    // Depth is measured from the free surface: the top particle + s/2 (a particle stands for a
+    // cell of side s centred on it). The surface settles near 0.89 m, not 1 m: without boundary
+    // particles the kernels of particles within h of a wall are truncated, so those particles
+    // crowd closer to make up their density (55 % of this tank's particles are within h of a
+    // side wall). That volume loss belongs to the boundary treatment (collision), not to the
+    // solver; the interior must still be hydrostatic.
+    // Interior particles are binned by depth in layers of 2 s; each bin's mean pressure is
+    // compared with the reference at the bin's mean depth. Single particles are too noisy to
+    // compare one by one: dp/dρ = c² makes a 0.1 % density fluctuation 400 Pa, 4 % of ρgH.
+    let bins = 8;
+    let mut sums = vec![(0.0, 0.0, 0.0); bins]; // (count, Σ depth, Σ p)
+    let mut regression = [0.0; 5]; // count, Σ z, Σ p, Σ z², Σ z p
+    let mut surface = 0.0;
+    let mut sample = |particles: &Particles| {
+        surface = particles.position.iter().map(|x| x.z).fold(0.0, f64::max) + 0.5 * s;
+        for (x, &p) in particles.position.iter().zip(&particles.pressure) {
+            let interior = x.x > h && x.x < width - h && x.y > h && x.y < width - h;
+            if interior && x.z > 2.0 * h && x.z < surface - 2.0 * h {
+                let below = surface - x.z;
+                let bin = ((below - 2.0 * h) / (2.0 * s)) as usize;
+                if bin < bins {
+                    sums[bin] = (sums[bin].0 + 1.0, sums[bin].1 + below, sums[bin].2 + p);
+                }
+                for (sum, term) in regression.iter_mut().zip([1.0, x.z, p, x.z * x.z, x.z * p]) {
+                    *sum += term;
+                }
+            }
+        }
+        surface
+    };
+
+    let (mut time, mut steps, mut late, mut peak) = (0.0, 0, 0.0f64, 0.0f64);
+    let end = 3.0;
+    while time < end {
+        let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
+        let stats = solver.step(&mut particles, dt, &tank);
+        assert_eq!(stats.removed, 0);
+        time += dt;
+        steps += 1;
+        peak = peak.max(stats.kinetic_energy);
+        if time > end - 0.5 {
+            late = late.max(stats.kinetic_energy);
+            if steps % 20 == 0 {
+                let surface = sample(&particles);
+                assert!(
+                    surface > 0.8 && surface < 1.02,
+                    "free surface at {surface} m"
+                );
+            }
+        }
+    }
+    // Kinetic energy decays: what is left in the last 0.5 s is residual jitter (≈ 0.1 m/s at the
+    // walls, where the repulsive walls and the truncated kernels meet), under 2 % of the
+    // release's peak.
+    assert!(
+        late < 0.02 * peak,
+        "kinetic energy {late} J late vs peak {peak} J"
+    );
+
+    let table = reference_pressure();
+    let [count, sz, sp, szz, szp] = regression;
+    let slope = (count * szp - sz * sp) / (count * szz - sz * sz);
+    let rho_g_h = 1000.0 * 9.81 * depth;
+    let mut worst = 0.0f64;
+    let mut report = String::new();
+    for &(n, sum_depth, sum_p) in sums.iter().filter(|b| b.0 >= 100.0) {
+        let (mean_depth, mean_p) = (sum_depth / n, sum_p / n);
+        // The reference at the same depth below its own surface (H = 1 m in the file).
+        let expected = interpolate(&table, depth - mean_depth);
+        worst = worst.max((mean_p - expected).abs() / rho_g_h);
+        report += &format!(" {mean_depth:.2} m: {mean_p:.0}/{expected:.0} Pa;");
+    }
+    eprintln!(
+        "hydrostatic: surface {surface:.3} m, {count} samples, dp/dz {slope:.0} Pa/m \
+         (exact −9810), worst bin {:.2} % of ρgH;{report}",
+        100.0 * worst
+    );
+    assert!(count > 3000.0, "only {count} interior samples");
+    // Tolerances. The discrete equilibrium is dp/dz = −ρ g / M, M the moment of the spiky
+    // gradient over the particle arrangement (the factor by which the SPH pressure force
+    // under-estimates ∇p): M = 0.956 on a lattice at h = 2 s (src/solver/muller2003.rs) and
+    // lower on a disordered one, and the interior density is ≈ 1 % above ρ0 (the lattice sum's
+    // +0.98 % plus compression). Both steepen the profile: measured +8.6 % (dp/dz −10 650 Pa/m,
+    // bins 2.3–6.4 % of ρgH high). Allowed: 10 % on the slope, 8 % of ρgH per bin; the printed
+    // Eq 14 would double both (−19 600 Pa/m).
+    assert!((slope / -9810.0 - 1.0).abs() < 0.10, "dp/dz {slope} Pa/m");
+    assert!(worst < 0.08, "worst bin error {worst} of ρgH");
+}
+
 /// `(z, p)` rows of the reference file (after its `#` header and column names).
 fn reference_pressure() -> Vec<(f64, f64)> {
     let path = concat!(
@@ -260,113 +367,76 @@ fn interpolate(table: &[(f64, f64)], z: f64) -> f64 {
 }
 
 #[test]
-fn hydrostatic_column_settles_to_rho_g_depth() {
-    // Water 1 m deep in a 0.6 × 0.6 m tank at s = 5 cm (h = 2 s), Tait c = 20 m/s (compression
-    // at the floor ρgH/(ρ0c²) = 2.5 %), from rest on a lattice.
-    let s = 0.05;
-    let (width, depth) = (0.6, 1.0);
-    let tank = BoxWalls::tank(Vec3::zeros(), Vec3::new(width, width, 2.0), s, depth);
-    let points = lattice_block(Vec3::zeros(), Vec3::new(width, width, depth), s);
-    let mut particles = Particles::at_rest(points, 1000.0);
-    let mut params = FluidParameters::water(s, 20.0);
-    params.artificial_viscosity = std::env::var("ALPHA")
-        .map(|a| a.parse().unwrap())
-        .unwrap_or(0.3);
-    let h = params.support_radius;
+fn particles_leaving_the_domain_are_removed_and_counted() {
+    // Two particles far apart (no neighbours, no gravity): one drifts out through +x within
+    // the step, the other stays; a third starts outside and is dropped by initialise.
+    let mut particles = Particles::at_rest(
+        vec![
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::new(0.95, 0.1, 0.1),
+            Vec3::new(2.0, 0.5, 0.5),
+        ],
+        1000.0,
+    );
+    particles.velocity[1] = Vec3::new(1.0, 0.0, 0.0);
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.gravity = Vec3::zeros();
     let mut solver = Solver::new(
         params,
         NeighbourMethod::CellIndex,
-        Vec3::repeat(-0.1),
-        Vec3::new(0.7, 0.7, 2.1),
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
     )
     .unwrap();
-    solver.initialise(&mut particles).unwrap();
-    let mut time = 0.0;
-    let mut peak_energy: f64 = 0.0;
-    let mut steps = 0;
-    while time < 3.0 {
-        let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
-        let stats = solver.step(&mut particles, dt, &tank);
-        time += dt;
-        steps += 1;
-        peak_energy = peak_energy.max(stats.kinetic_energy);
-        if steps % 200 == 0 {
-            eprintln!(
-                "t {time:.3} ke {:.3e} maxv {:.3} drho {:.4}",
-                stats.kinetic_energy, stats.max_speed, stats.max_compression
-            );
-        }
-    }
-    let table = reference_pressure();
-    let mut worst: f64 = 0.0;
-    for i in 0..particles.len() {
-        let x = particles.position[i];
-        let interior = x.x > h && x.x < width - h && x.y > h && x.y < width - h;
-        if interior && x.z > 2.0 * h && x.z < depth - 2.0 * h {
-            let expected = interpolate(&table, x.z);
-            let error = (particles.pressure[i] - expected) / (1000.0 * 9.81 * depth);
-            worst = worst.max(error.abs());
-            if i % 7 == 0 {
-                eprintln!(
-                    "z {:.3} p {:.1} ref {:.1}",
-                    x.z, particles.pressure[i], expected
-                );
-            }
-        }
-    }
-    eprintln!(
-        "worst {worst} steps {steps} peak {peak_energy} n {}",
-        particles.len()
+    assert_eq!(solver.initialise(&mut particles).unwrap().removed, 1);
+    let stats = solver.step(&mut particles, 0.1, &NoCollider);
+    assert_eq!((stats.removed, stats.particles), (1, 1));
+    assert_eq!(particles.id[0].0, 0);
+}
+
+#[test]
+fn bad_parameters_name_the_field() {
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.rest_density = -1.0;
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
+    )
+    .err()
+    .unwrap();
+    assert!(error.to_string().contains("rest_density"), "{error}");
+    let mut params = FluidParameters::water(0.05, 20.0);
+    params.equation_of_state = EquationOfState::Tait {
+        speed_of_sound: 0.0,
+        gamma: 7.0,
+    };
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1.0),
+    )
+    .err()
+    .unwrap();
+    assert_eq!(
+        error.to_string(),
+        "fluid parameter equation_of_state.speed_of_sound: expected a positive number of m/s, got 0"
     );
-    let on_wall = particles
-        .position
-        .iter()
-        .filter(|x| {
-            x.x <= 1e-9 || x.y <= 1e-9 || x.z <= 1e-9 || x.x >= width - 1e-9 || x.y >= width - 1e-9
-        })
-        .count();
-    let zmax = particles.position.iter().map(|x| x.z).fold(0.0, f64::max);
-    let mut hist = [0usize; 12];
-    let mut rho = [0f64; 12];
-    for (x, d) in particles.position.iter().zip(&particles.density) {
-        let b = ((x.z / 0.1) as usize).min(11);
-        hist[b] += 1;
-        rho[b] += d;
-    }
-    for b in 0..12 {
-        eprintln!(
-            "layer {b}: {} particles, mean rho {:.1}",
-            hist[b],
-            rho[b] / hist[b].max(1) as f64
-        );
-    }
-    eprintln!("on wall {on_wall} zmax {zmax}");
-    let (mut sz, mut sp, mut szz, mut szp, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let mut rho_in = 0.0;
-    for i in 0..particles.len() {
-        let x = particles.position[i];
-        if x.x > h
-            && x.x < width - h
-            && x.y > h
-            && x.y < width - h
-            && x.z > 2.0 * h
-            && x.z < zmax - 2.0 * h
-        {
-            let p = particles.pressure[i];
-            sz += x.z;
-            sp += p;
-            szz += x.z * x.z;
-            szp += x.z * p;
-            cnt += 1.0;
-            rho_in += particles.density[i];
-        }
-    }
-    let slope = (cnt * szp - sz * sp) / (cnt * szz - sz * sz);
-    let icpt = (sp - slope * sz) / cnt;
-    eprintln!(
-        "slope {slope} (ref -9810) zero at {} n {cnt} rho_in {}",
-        -icpt / slope,
-        rho_in / cnt
+    // The key budget surfaces through the solver with its context.
+    let params = FluidParameters::water(1e-6, 20.0);
+    let error = Solver::new(
+        params,
+        NeighbourMethod::CellIndex,
+        Vec3::zeros(),
+        Vec3::repeat(1e3),
+    )
+    .err()
+    .unwrap();
+    let message = floodsph::cli::chain(&error);
+    assert!(
+        message.starts_with("neighbour search: cell-index keys do not fit"),
+        "{message}"
     );
-    panic!();
 }

@@ -233,7 +233,14 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     }
     if !options.resume {
         writer.write_frame(0, 0.0, &particles)?;
-        save_checkpoint(&options.output, scene, &clock, &particles, &solver, &mut state_buffer)?;
+        save_checkpoint(
+            &options.output,
+            scene,
+            &clock,
+            &particles,
+            &solver,
+            &mut state_buffer,
+        )?;
     }
 
     let last_frame = scene.frame_count() - 1;
@@ -279,7 +286,14 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         }
         clock.frame += 1;
         writer.write_frame(clock.frame, clock.time, &particles)?;
-        save_checkpoint(&options.output, scene, &clock, &particles, &solver, &mut state_buffer)?;
+        save_checkpoint(
+            &options.output,
+            scene,
+            &clock,
+            &particles,
+            &solver,
+            &mut state_buffer,
+        )?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
@@ -357,7 +371,8 @@ fn decode_vectors(bytes: &[u8]) -> Vec<Vec3> {
     bytes
         .chunks_exact(24)
         .map(|v| {
-            let c = |i: usize| f64::from_le_bytes(v[8 * i..8 * i + 8].try_into().unwrap_or_default());
+            let c =
+                |i: usize| f64::from_le_bytes(v[8 * i..8 * i + 8].try_into().unwrap_or_default());
             Vec3::new(c(0), c(1), c(2))
         })
         .collect()

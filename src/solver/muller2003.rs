@@ -12,7 +12,9 @@
 //!   included: `c_s` sums over all particles), `f^s = −σ ∇²c n/|n|` where `|n| > threshold`;
 //! - artificial viscosity (Monaghan 1992), an acceleration, only for approaching pairs:
 //!   `Π_ij = −α c h (v_ij·x_ij) / ((r² + 0.01 h²) ρ̄_ij)`, `a_i −= Σ_j m Π_ij ∇W_spiky`, with `h`
-//!   the support radius and `c` the speed of sound;
+//!   the support radius, `c` the speed of sound and `1/ρ̄_ij = (1/ρ_i + 1/ρ_j) / 2` (the mean of
+//!   the inverses: symmetric like Monaghan's `2 / (ρ_i + ρ_j)`, equal to it to second order in
+//!   the density difference, and free of a division per pair);
 //! - acceleration (Eq 10) `a_i = (f^p + f^v + f^s) / ρ_i + a^Π + g`.
 //!
 //! Every pair term of pressure, viscosity and artificial viscosity is antisymmetric under
@@ -21,10 +23,13 @@
 //! Choice: Eq 14 as printed averages the pressures, `(p_i + p_j) / 2`. In the interior
 //! `Σ_j m/ρ_j ∇W ≈ 0`, so the printed form is `−½ ∇p`: half the pressure gradient, and a
 //! hydrostatic column would settle at twice the true pressure. We drop the ½, which keeps the
-//! symmetry (and momentum conservation) and gives `−∇p`; `pressure_force_is_the_gradient` below
-//! measures both forms on a lattice.
+//! symmetry (and momentum conservation) and gives `−∇p`: `pressure_force_is_the_gradient` below
+//! checks it on a lattice against an independent sum, and the hydrostatic test
+//! (tests/sph_physics.rs) settles at dp/dz = 1.086 ρ g (the kernel's gradient moment and a
+//! 1 % density excess, explained there), where the printed form would give about twice that.
 //!
-//! One square root per pair: the spiky gradient and the viscosity Laplacian share `r`.
+//! Cost per pair: one square root and one division (shared by `1/r` and the artificial
+//! viscosity's `1/(r² + ε)`); `1/ρ_j` and `p_j/ρ_j` are computed once per particle.
 //! What it does not do: find neighbours (`neighbours`), or integrate in time (`solver`).
 
 use super::parameters::FluidParameters;
@@ -32,6 +37,30 @@ use crate::geometry::Vec3;
 use crate::kernels::Kernels;
 use crate::neighbours::NeighbourLists;
 use rayon::prelude::*;
+
+/// Per-particle quotients the pair loop of the force pass would otherwise divide for again
+/// and again (once per particle instead of once per pair).
+#[derive(Default, Debug)]
+pub(crate) struct Quotients {
+    /// `1 / ρ_j`.
+    inverse_density: Vec<f64>,
+    /// `p_j / ρ_j`.
+    pressure_ratio: Vec<f64>,
+}
+
+impl Quotients {
+    pub fn update(&mut self, density: &[f64], pressure: &[f64]) {
+        density
+            .par_iter()
+            .map(|rho| 1.0 / rho)
+            .collect_into_vec(&mut self.inverse_density);
+        pressure
+            .par_iter()
+            .zip(self.inverse_density.par_iter())
+            .map(|(p, inv)| p * inv)
+            .collect_into_vec(&mut self.pressure_ratio);
+    }
+}
 
 /// Eq 4 and the equation of state, into `density` and `pressure`.
 pub(crate) fn density_and_pressure(
@@ -73,15 +102,20 @@ struct ForceTerms<'a> {
     gravity: Vec3,
 }
 
+/// What the force pass reads.
+pub(crate) struct State<'a> {
+    pub lists: &'a NeighbourLists,
+    pub positions: &'a [Vec3],
+    pub velocities: &'a [Vec3],
+    pub pressure: &'a [f64],
+    pub quotients: &'a Quotients,
+}
+
 /// Eq 10 into `acceleration`.
 pub(crate) fn accelerations(
     params: &FluidParameters,
     kernels: &Kernels,
-    lists: &NeighbourLists,
-    positions: &[Vec3],
-    velocities: &[Vec3],
-    density: &[f64],
-    pressure: &[f64],
+    state: &State,
     acceleration: &mut [Vec3],
 ) {
     let h = params.support_radius;
@@ -94,13 +128,6 @@ pub(crate) fn accelerations(
         tension_coefficient: params.surface_tension.map_or(0.0, |t| t.coefficient),
         tension_threshold: params.surface_tension.map_or(0.0, |t| t.threshold),
         gravity: params.gravity,
-    };
-    let state = State {
-        lists,
-        positions,
-        velocities,
-        density,
-        pressure,
     };
     // Monomorphised variants: a feature that is off costs nothing in the pair loop.
     let row: fn(&ForceTerms, &State, usize) -> Vec3 = match (
@@ -115,15 +142,7 @@ pub(crate) fn accelerations(
     acceleration
         .par_iter_mut()
         .enumerate()
-        .for_each(|(i, a)| *a = row(&terms, &state, i));
-}
-
-struct State<'a> {
-    lists: &'a NeighbourLists,
-    positions: &'a [Vec3],
-    velocities: &'a [Vec3],
-    density: &'a [f64],
-    pressure: &'a [f64],
+        .for_each(|(i, a)| *a = row(&terms, state, i));
 }
 
 #[inline(always)]
@@ -135,14 +154,14 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
     let k = t.kernels;
     let x_i = s.positions[i];
     let v_i = s.velocities[i];
-    let rho_i = s.density[i];
+    let inverse_rho_i = s.quotients.inverse_density[i];
     let p_i = s.pressure[i];
-    let mut pressure_sum = Vec3::zeros();
+    // Pressure and artificial viscosity both act along x_ij: one scalar per pair, one sum.
+    let mut radial_sum = Vec3::zeros();
     let mut viscosity_sum = Vec3::zeros();
-    let mut artificial_sum = Vec3::zeros();
     let mut normal = Vec3::zeros();
     let mut curvature = if TENSION {
-        k.poly6_laplacian(0.0) / rho_i
+        k.poly6_laplacian(0.0) * inverse_rho_i
     } else {
         0.0
     };
@@ -150,8 +169,7 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
         let j = j as usize;
         let x_ij = x_i - s.positions[j];
         let r_sq = x_ij.norm_squared();
-        let rho_j = s.density[j];
-        let inverse_rho_j = 1.0 / rho_j;
+        let inverse_rho_j = s.quotients.inverse_density[j];
         if TENSION {
             normal += k.poly6_gradient(&x_ij, r_sq) * inverse_rho_j;
             curvature += k.poly6_laplacian(r_sq) * inverse_rho_j;
@@ -161,29 +179,35 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
             continue;
         }
         let r = r_sq.sqrt();
-        let gradient = x_ij * k.spiky_gradient_factor(r);
-        pressure_sum += gradient * ((p_i + s.pressure[j]) * inverse_rho_j);
         let v_j = s.velocities[j];
+        // (p_i + p_j) / (ρ_i ρ_j) without a division per pair.
+        let mut coefficient = (p_i * inverse_rho_j + s.quotients.pressure_ratio[j]) * inverse_rho_i;
+        let inverse_r = if ARTIFICIAL {
+            // One division gives both 1/r and 1/(r² + ε h²).
+            let softened = r_sq + t.epsilon;
+            let q = 1.0 / (r * softened);
+            let approach = (v_i - v_j).dot(&x_ij).min(0.0);
+            let mean_inverse_rho = 0.5 * (inverse_rho_i + inverse_rho_j);
+            coefficient -= t.artificial * approach * (r * q) * mean_inverse_rho;
+            softened * q
+        } else {
+            1.0 / r
+        };
+        radial_sum += x_ij * (k.spiky_gradient_factor_with_inverse(r, inverse_r) * coefficient);
         viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
-        if ARTIFICIAL {
-            let approach = (v_i - v_j).dot(&x_ij);
-            if approach < 0.0 {
-                let pi = -t.artificial * approach / ((r_sq + t.epsilon) * 0.5 * (rho_i + rho_j));
-                artificial_sum += gradient * pi;
-            }
-        }
     }
     let m = t.mass;
-    let mut force = -pressure_sum * m + viscosity_sum * (t.viscosity * m);
+    let mut acceleration =
+        t.gravity - radial_sum * m + viscosity_sum * (t.viscosity * m * inverse_rho_i);
     if TENSION {
         normal *= m;
         curvature *= m;
         let length = normal.norm();
         if length > t.tension_threshold && length > 0.0 {
-            force -= normal * (t.tension_coefficient * curvature / length);
+            acceleration -= normal * (t.tension_coefficient * curvature / length * inverse_rho_i);
         }
     }
-    force / rho_i - artificial_sum * m + t.gravity
+    acceleration
 }
 
 #[cfg(test)]
@@ -222,16 +246,16 @@ mod tests {
         let pressure: Vec<f64> = positions.iter().map(|x| gradient * x.z).collect();
         let velocities = vec![Vec3::zeros(); positions.len()];
         let mut acceleration = vec![Vec3::zeros(); positions.len()];
-        accelerations(
-            &params,
-            &kernels,
-            &lists,
-            &positions,
-            &velocities,
-            &density,
-            &pressure,
-            &mut acceleration,
-        );
+        let mut quotients = Quotients::default();
+        quotients.update(&density, &pressure);
+        let state = State {
+            lists: &lists,
+            positions: &positions,
+            velocities: &velocities,
+            pressure: &pressure,
+            quotients: &quotients,
+        };
+        accelerations(&params, &kernels, &state, &mut acceleration);
         let centre = 7 + n * (7 + n * 7);
         // On a lattice the force is −G/ρ0 times the lattice moment M = s³ Σ_j z_j² |∇W(r_j)|/r_j
         // of the spiky gradient, which the integral makes 1; summed independently (by hand, in
