@@ -173,7 +173,11 @@ fn main() {
         mesh.vertices.len(),
         mesh.area()
     );
-    for cell_size in [1.0, 0.5, 0.25] {
+    // A smoke run (`cargo test --all-targets`, i.e. `make test`) exercises the same code at the
+    // coarsest cell size only; `cargo bench` measures all three.
+    let smoke = !std::env::args().any(|a| a == "--bench");
+    let cell_sizes: &[f64] = if smoke { &[1.0] } else { &[1.0, 0.5, 0.25] };
+    for &cell_size in cell_sizes {
         measure(
             "generated city",
             &mesh,

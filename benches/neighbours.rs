@@ -52,14 +52,21 @@ fn median(mut samples: Vec<f64>) -> f64 {
     samples[samples.len() / 2]
 }
 
-fn figure_2() {
+fn figure_2(smoke: bool) {
     let n = 15_000;
     println!("Fig 2: {n} random particles, h = 1, median time of build + lists (ms)");
     println!(
         "{:>5} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11}",
         "side", "pair ratio", "nbr ratio", "cell-index", "hash", "grid", "all-pairs"
     );
-    for side in 2..=15 {
+    // A smoke run (`cargo test --all-targets`, i.e. `make test`) exercises the same code on two
+    // sides, once each; `cargo bench` measures them all.
+    let sides: Vec<u32> = if smoke {
+        vec![8, 15]
+    } else {
+        (2..=15).collect()
+    };
+    for side in sides {
         let mut random = Random(side as u64);
         let points: Vec<Vec3> = (0..n)
             .map(|_| Vec3::new(random.next(), random.next(), random.next()) * side as f64)
@@ -70,7 +77,9 @@ fn figure_2() {
         for method in NeighbourMethod::ALL {
             let mut search = NeighbourSearch::new(method, 1.0, min, max).unwrap();
             search.reserve(n).unwrap();
-            let runs = if method == NeighbourMethod::AllPairs {
+            let runs = if smoke {
+                1
+            } else if method == NeighbourMethod::AllPairs {
                 3
             } else {
                 21
@@ -214,9 +223,10 @@ fn dam_break(target: usize) {
 
 fn main() {
     println!("threads: {}", rayon::current_num_threads());
+    let smoke = !std::env::args().any(|a| a == "--bench");
     let only = std::env::var("FLOODSPH_BENCH_ONLY").unwrap_or_default();
     if only != "dam-break" {
-        figure_2();
+        figure_2(smoke);
         println!();
     }
     if only == "fig2" {
@@ -236,6 +246,9 @@ fn main() {
         "t (s)"
     );
     dam_break(10_000);
+    if smoke {
+        return;
+    }
     dam_break(100_000);
     if std::env::var_os("FLOODSPH_BENCH_MILLION").is_some() {
         dam_break(1_000_000);

@@ -231,16 +231,19 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             }));
         }
     }
-    if !options.resume {
-        writer.write_frame(0, 0.0, &particles)?;
+    let mut record = |clock: &Clock, particles: &Particles, solver: &Solver| {
+        writer.write_frame(clock.frame, clock.time, particles)?;
         save_checkpoint(
             &options.output,
             scene,
-            &clock,
-            &particles,
-            &solver,
+            clock,
+            particles,
+            solver,
             &mut state_buffer,
-        )?;
+        )
+    };
+    if !options.resume {
+        record(&clock, &particles, &solver)?;
     }
 
     let last_frame = scene.frame_count() - 1;
@@ -285,15 +288,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             }
         }
         clock.frame += 1;
-        writer.write_frame(clock.frame, clock.time, &particles)?;
-        save_checkpoint(
-            &options.output,
-            scene,
-            &clock,
-            &particles,
-            &solver,
-            &mut state_buffer,
-        )?;
+        record(&clock, &particles, &solver)?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
