@@ -157,6 +157,9 @@ fn decode<R: ChunkReader + 'static>(
         let batch = batch.map_err(|error| invalid(format!("cannot decode: {error}")))?;
         columns.append(&batch, &invalid)?;
     }
+    if columns.frame.is_empty() {
+        return empty_frame(name, frame, &columns.present, metadata, &invalid);
+    }
     let frames = {
         let mut distinct = columns.frame.clone();
         distinct.sort_unstable();
@@ -173,7 +176,6 @@ fn decode<R: ChunkReader + 'static>(
             })
         }
         (None, [only]) => *only,
-        (None, []) => return Err(invalid("holds no rows".into())),
         (None, _) => {
             return Err(invalid(format!(
                 "holds several frames ({}): say which frame to read",
@@ -182,6 +184,42 @@ fn decode<R: ChunkReader + 'static>(
         }
     };
     columns.into_frame(wanted, metadata, &invalid)
+}
+
+/// A file without rows: what `simulate` writes once every particle has left the domain. Its
+/// frame number is the one asked for or the file name's, its time the scene's `frame / fps`;
+/// without floodsph metadata (or a frame number) there is nothing to say what it is.
+fn empty_frame(
+    name: &str,
+    frame: Option<u32>,
+    present: &[Column],
+    metadata: FrameMetadata,
+    invalid: &dyn Fn(String) -> FramesError,
+) -> Result<FrameData, FramesError> {
+    let has = |c: Column| present.contains(&c);
+    let scene = metadata.scene().ok().flatten();
+    let number = frame.or_else(|| {
+        Path::new(name)
+            .file_name()
+            .and_then(|n| parse_frame_file_name(&n.to_string_lossy()))
+    });
+    match (scene, number) {
+        (Some(scene), Some(number)) => Ok(FrameData {
+            frame: number,
+            time: scene.frame_time(number),
+            id: Vec::new(),
+            position: Vec::new(),
+            velocity: has(Column::Vx).then(Vec::new),
+            density: has(Column::Density).then(Vec::new),
+            pressure: has(Column::Pressure).then(Vec::new),
+            metadata,
+        }),
+        _ => Err(invalid(
+            "holds no rows, and without floodsph scene metadata and a frame_NNNNNN.parquet \
+             name nothing says which frame it is"
+                .into(),
+        )),
+    }
 }
 
 fn read_metadata(pairs: Option<&Vec<parquet::file::metadata::KeyValue>>) -> FrameMetadata {
