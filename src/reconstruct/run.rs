@@ -10,9 +10,10 @@
 use super::{reconstruct_surface, ReconstructError, ReconstructionParameters};
 use crate::atomic_file::is_stdio;
 use crate::cli::{Classify, ExitKind};
+use crate::collision::FluidSide;
 use crate::distance_grid::{DistanceGrid, GridError};
 use crate::frames::{self, FrameData, FramesError};
-use crate::geometry::{SurfaceField, Vec3};
+use crate::geometry::{SurfaceField, SurfaceQuery, Vec3};
 use crate::ply::{self, PlyError};
 use crate::progress::Progress;
 use std::io::Read;
@@ -136,6 +137,28 @@ impl Classify for ReconstructRunError {
     }
 }
 
+/// The model seen from the fluid. Fitting (Eq 21) reads a negative signed distance as "behind
+/// the model" and projects such vertices however far they are, while the grid's sign is
+/// negative behind the outward normals: for a container (`fluid_side = "inside"`, the box tank)
+/// that is where the water is, and every vertex within the grid's band would be glued to a
+/// wall. Turning the field inside out for such a model makes "behind" mean "not the fluid's
+/// side" for either kind.
+struct FluidFacing<'a> {
+    grid: &'a DistanceGrid,
+    side: FluidSide,
+}
+
+impl SurfaceField for FluidFacing<'_> {
+    fn query(&self, point: &Vec3) -> Option<SurfaceQuery> {
+        let mut q = self.grid.query(point)?;
+        if self.side == FluidSide::Inside {
+            q.signed_distance = -q.signed_distance;
+            q.normal = -q.normal;
+        }
+        Some(q)
+    }
+}
+
 /// The file name of frame `frame`'s surface in an output directory.
 pub fn surface_file_name(frame: u32) -> String {
     format!("surface_{frame:06}.ply")
@@ -210,7 +233,14 @@ pub fn run(config: &ReconstructConfig) -> Result<ReconstructSummary, Reconstruct
             .iter()
             .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
             .collect();
-        let field = grid.as_ref().map(|g| g as &dyn SurfaceField);
+        let facing = grid.as_ref().map(|grid| FluidFacing {
+            grid,
+            side: scene
+                .model
+                .as_ref()
+                .map_or(FluidSide::Outside, |m| m.fluid_side),
+        });
+        let field = facing.as_ref().map(|f| f as &dyn SurfaceField);
         let (mesh, stats) = reconstruct_surface(&positions, &params, field)
             .map_err(|source| ReconstructRunError::Reconstruct { frame, source })?;
         let target = if several {
