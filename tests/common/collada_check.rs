@@ -160,3 +160,32 @@ pub fn pycollada_report(path: &Path) -> Value {
     let (verdict, report) = pycollada(path);
     report.unwrap_or_else(|| panic!("pycollada failed:\n{}", verdict.output))
 }
+
+/// The model as `export` puts it in a document: the OBJ loaded into the Z-up world (`up_axis`:
+/// the file's, as `--model-up-axis`), with area-weighted vertex normals.
+pub fn model_as_exported(obj: &Path, up_axis: floodsph::mesh::UpAxis) -> SurfaceMesh {
+    let options = floodsph::mesh::ObjOptions {
+        scale: 1.0,
+        up_axis,
+    };
+    let loaded = floodsph::mesh::load_obj(obj, &options).expect("loading the model");
+    floodsph::collada::surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles)
+        .expect("model normals")
+}
+
+/// Asserts that every tool accepts `dae`, a document `export` wrote from `water` (read from its
+/// PLY; empty: the model alone) and `model`, and finds exactly those meshes in it.
+pub fn assert_export_valid(dae: &Path, water: &SurfaceMesh, model: &SurfaceMesh, up: UpAxis) {
+    let mut expected = Vec::new();
+    if !water.triangles.is_empty() {
+        expected.push(Expected {
+            id: "water-mesh",
+            mesh: water,
+        });
+    }
+    expected.push(Expected {
+        id: "model-mesh",
+        mesh: model,
+    });
+    assert_all_pass(&judge(dae, &expected, up), dae);
+}
