@@ -131,7 +131,19 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
         ),
         &["--frames", "3..1"],
     );
-    for name in ["a.ply", "b.ply", "c.ply", "d", "e.ply", "f.ply", "g"] {
+    // Several frames into a file name (existing or not), or to stdout.
+    sb.write("h.ply", "");
+    for output in ["h.ply", "i.ply", "-"] {
+        refused(
+            &reconstruct(&sb, &[frames, "--all", "--grid", grid, "-o", output, "-q"]),
+            &[output, "several frames need a directory"],
+        );
+    }
+    assert_eq!(std::fs::read(sb.path("h.ply")).unwrap(), b"");
+    std::fs::remove_file(sb.path("h.ply")).unwrap();
+    for name in [
+        "a.ply", "b.ply", "c.ply", "d", "e.ply", "f.ply", "g", "i.ply",
+    ] {
         assert!(!sb.path(name).exists(), "{name} was left behind");
     }
     // Nothing else appeared either (no temporary files).

@@ -98,7 +98,7 @@ pub enum ReconstructRunError {
     ForeignGrid { path: PathBuf },
     #[error("{name}: the frames collided with a model: give its grid with --grid (or --no-fit)")]
     GridNeeded { name: String },
-    #[error("{}: several frames need a directory as output, not a file", path.display())]
+    #[error("{}: several frames need a directory as output (surface_NNNNNN.ply files in it), not a file", path.display())]
     OutputNotDirectory { path: PathBuf },
     #[error("{}: no frames in {first}..={last}", path.display())]
     EmptySelection {
@@ -176,7 +176,13 @@ pub fn run(config: &ReconstructConfig) -> Result<ReconstructSummary, Reconstruct
     let started = std::time::Instant::now();
     let (source, frames) = select(config)?;
     let several = frames.len() > 1 || config.output.is_dir();
-    if several && (is_stdio(&config.output) || config.output.is_file()) {
+    // `-o out.ply` with several frames would otherwise become a directory named `out.ply`.
+    let names_a_file = !config.output.is_dir()
+        && config
+            .output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ply"));
+    if several && (is_stdio(&config.output) || config.output.is_file() || names_a_file) {
         return Err(ReconstructRunError::OutputNotDirectory {
             path: config.output.clone(),
         });
