@@ -51,6 +51,43 @@ demo: build
 	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
 	@echo "      or headless: make preview"
 
+# Headless Blender renders of a few demo frames (tools/preview.py: Cycles on the CPU). Runs the
+# demo first if its COLLADA files are missing, and installs Debian's blender (about 650 MB) if it
+# is not there: only here, never for `make test`.
+BLENDER ?= blender
+PREVIEW_FRAMES ?= 10 30 60
+PREVIEW_SAMPLES ?= 16
+PREVIEW_RESOLUTION ?= 960 540
+PREVIEW_DAE ?= out/city/dae
+PREVIEW_DIR ?= out/city/preview
+
+preview:
+	@[ -f $(PREVIEW_DAE)/.complete ] || $(MAKE) --no-print-directory demo
+	@if ! command -v $(BLENDER) >/dev/null 2>&1; then \
+	  echo "installing Debian package: blender (about 650 MB)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq blender >/dev/null; \
+	fi
+	@mkdir -p $(PREVIEW_DIR)
+	@start=$$(date +%s.%N); n=0; \
+	for f in $(PREVIEW_FRAMES); do \
+	  name=frame_$$(printf '%06d' $$f); log=$(PREVIEW_DIR)/$$name.log; t0=$$(date +%s.%N); \
+	  if ! $(BLENDER) --background --factory-startup --python-exit-code 2 \
+	      --python tools/preview.py -- --dae $(PREVIEW_DAE)/$$name.dae \
+	      --out $(PREVIEW_DIR)/$$name.png --samples $(PREVIEW_SAMPLES) \
+	      --resolution $(PREVIEW_RESOLUTION) >$$log 2>&1; then \
+	    grep -m1 '^preview: error' $$log || { echo "preview: error: blender failed on frame $$f, see $$log"; tail -n 5 $$log; }; \
+	    exit 2; \
+	  fi; \
+	  grep '^preview:' $$log; \
+	  awk -v a=$$t0 -v b=$$(date +%s.%N) 'BEGIN { printf "  (%.1f s with Blender start-up)\n", b - a }'; \
+	  n=$$((n + 1)); \
+	done; \
+	echo; \
+	[ $$n -gt 0 ] || { echo "preview: error: PREVIEW_FRAMES is empty (expected frame numbers, e.g. 10 30 60)"; exit 2; }; \
+	awk -v a=$$start -v b=$$(date +%s.%N) -v n=$$n -v dir=$(PREVIEW_DIR) 'BEGIN { \
+	  printf "preview: %d frames in %s/ (frame_NNNNNN.png, Blender logs beside them), %.1f s per frame\n", \
+	    n, dir, (b - a) / n }'
+
 bench: build
 	$(CARGO) bench
 
