@@ -17,8 +17,9 @@ What it does not do: animation (one file, one image), GPU rendering, denoising w
 build lacks OpenImageDenoise (Debian's 3.4 lacks it; we then render without it), any check that the
 file is a floodsph export beyond "it imports and holds meshes".
 
-Errors (missing file, failed import, nothing to render, bad arguments) print one line
-`preview: error: ...` on stderr and exit with code 2.
+Errors print one line `error: ...` on stderr, as the floodsph binaries do, and exit with code 2
+for bad input (missing file, failed import, nothing to render, bad arguments) or 1 when a
+render of good input wrote no image.
 """
 
 import argparse
@@ -30,15 +31,18 @@ import time
 import bpy
 from mathutils import Vector
 
-EXIT_USAGE = 2
+# The floodsph binaries' exit codes (src/cli.rs): 2 for bad input or usage, 1 for a run that
+# failed on good input.
+EXIT_BAD_INPUT = 2
+EXIT_RUNTIME = 1
 
 
-def fail(message):
-    # One line, then leave: Blender itself would otherwise go on to its own shutdown messages
-    # with exit code 0.
-    print(f"preview: error: {message}", file=sys.stderr, flush=True)
-    sys.stderr.flush()
-    os._exit(EXIT_USAGE)
+def fail(message, code=EXIT_BAD_INPUT):
+    # One line, as the binaries print it, then leave at once: a SystemExit raised inside
+    # Blender's --python script would be reported as a traceback, or Blender would go on to its
+    # shutdown messages.
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    os._exit(code)
 
 
 class Parser(argparse.ArgumentParser):
@@ -57,7 +61,7 @@ def parse_args():
     )
     parser.add_argument(
         "--azimuth", type=float, default=252.0,
-        help="where the camera stands, degrees from +x toward +y (252: south-south-west; 225 is south-west)",
+        help="where the camera stands, degrees from +x toward +y (225: south-west)",
     )
     parser.add_argument(
         "--elevation", type=float, default=65.0, help="camera height, degrees above the horizon"
@@ -297,7 +301,7 @@ def render(path):
     bpy.context.scene.render.filepath = tmp
     bpy.ops.render.render(write_still=True)
     if not os.path.isfile(tmp):
-        fail(f"{path}: Blender rendered but wrote no image")
+        fail(f"{path}: Blender rendered but wrote no image", EXIT_RUNTIME)
     os.replace(tmp, out)
 
 
