@@ -273,6 +273,11 @@ def setup_render(args):
     scene.render.image_settings.color_depth = "8"
     scene.render.image_settings.compression = 90
     scene.render.use_file_extension = False
+    # No metadata (date, render time, file name, host...) in the PNG: the same frame then gives
+    # the same bytes; the pixels already are the same from run to run (fixed sampling seed).
+    for name in dir(scene.render):
+        if name.startswith("use_stamp"):
+            setattr(scene.render, name, False)
     return denoise
 
 
