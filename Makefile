@@ -75,18 +75,21 @@ preview:
 	      --python tools/preview.py -- --dae $(PREVIEW_DAE)/$$name.dae \
 	      --out $(PREVIEW_DIR)/$$name.png --samples $(PREVIEW_SAMPLES) \
 	      --resolution $(PREVIEW_RESOLUTION) >$$log 2>&1; then \
-	    grep -m1 '^error: ' $$log || { echo "error: blender failed on frame $$f:"; tail -n 5 $$log; }; \
+	    grep -m1 '^error: ' $$log \
+	      || { echo "error: blender failed on frame $$f:"; tail -n 5 $$log; }; \
 	    echo "(Blender's log: $$log)"; exit 2; \
 	  fi; \
 	  grep '^preview:' $$log; \
-	  awk -v a=$$t0 -v b=$$(date +%s.%N) 'BEGIN { printf "  (%.1f s with Blender start-up)\n", b - a }'; \
+	  awk -v a=$$t0 -v b=$$(date +%s.%N) \
+	    'BEGIN { printf "  (%.1f s with Blender start-up)\n", b - a }'; \
 	  n=$$((n + 1)); \
 	done; \
 	echo; \
-	[ $$n -gt 0 ] || { echo "error: PREVIEW_FRAMES is empty (expected frame numbers, e.g. 10 30 60)"; exit 2; }; \
+	[ $$n -gt 0 ] \
+	  || { echo "error: PREVIEW_FRAMES is empty (expected frame numbers, e.g. 10 30 60)"; exit 2; }; \
 	awk -v a=$$start -v b=$$(date +%s.%N) -v n=$$n -v dir=$(PREVIEW_DIR) 'BEGIN { \
-	  printf "preview: %d frames in %s/ (frame_NNNNNN.png, Blender logs beside them), %.1f s per frame\n", \
-	    n, dir, (b - a) / n }'
+	  printf "preview: %d frames in %s/ (frame_NNNNNN.png, Blender logs beside them),", n, dir; \
+	  printf " %.1f s per frame\n", (b - a) / n }'
 
 bench: build
 	$(CARGO) bench
