@@ -133,6 +133,12 @@ pub fn collider<'a>(
         CollisionMethod::Intersection => {
             let config = IntersectionConfig {
                 restitution: collision.restitution,
+                // Lift a particle 1 % of h off the face it hit. The collider's own default
+                // (10⁻⁶ of the model's size) stacks the particles that hit a wall onto its plane
+                // at round-off distance; the compressed wall layer then blew the bundled cuboid
+                // dam break up at t = 0.46 s (speed beyond the speed of sound), while 1 % of h
+                // runs it to the end with at most 9 % compression.
+                surface_offset: Some(0.01 * scene.physics.support_radius),
                 ..IntersectionConfig::default()
             };
             Box::new(
