@@ -10,7 +10,7 @@ PY_PACKAGES := pandas==2.2.3 pyarrow==18.1.0 numpy==2.1.3 trimesh==4.5.3 pycolla
 # Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp).
 APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils
 
-.PHONY: all build test check demo bench report report-quick preview venv apt-deps clean
+.PHONY: all build test check demo bench bench-floodsph bench-splashsurf report report-quick preview venv apt-deps clean
 
 all: build
 
@@ -51,8 +51,27 @@ demo: build
 	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
 	@echo "      or headless: make preview"
 
-bench: build
+# Benchmarks: floodsph's own (`cargo bench`), then the surface comparison with splashsurf.
+# One after the other, even under `make -j`: two benchmarks sharing the cores time each other.
+bench:
+	$(MAKE) --no-print-directory bench-floodsph
+	$(MAKE) --no-print-directory bench-splashsurf
+
+bench-floodsph: build
 	$(CARGO) bench
+
+# splashsurf, pinned, is installed outside the repo (a cache shared by clones); never committed.
+SPLASHSURF_VERSION := 0.14.1
+SPLASHSURF_ROOT ?= $(HOME)/.cache/floodsph-bench/splashsurf
+SPLASHSURF := $(SPLASHSURF_ROOT)/bin/splashsurf
+
+$(SPLASHSURF):
+	$(CARGO) install splashsurf --version $(SPLASHSURF_VERSION) --locked --root $(SPLASHSURF_ROOT)
+
+# The same particles through floodsph and splashsurf: times, triangles, sphere errors
+# (benches/splashsurf.rs). FLOODSPH_BENCH_QUICK=1: only the 100 k cases.
+bench-splashsurf: $(SPLASHSURF)
+	FLOODSPH_SPLASHSURF=$(SPLASHSURF) $(CARGO) bench --bench splashsurf
 
 clean:
 	$(CARGO) clean
