@@ -6,10 +6,13 @@
 //! `FLOODSPH_SPLASHSURF` this bench prints how to run it and does nothing, so that a plain
 //! `cargo bench` does not need splashsurf. `FLOODSPH_BENCH_QUICK=1`: only the 100 k cases.
 //! Set `RAYON_NUM_THREADS` to fix the thread count; splashsurf gets the same count (`-n`).
+//! `FLOODSPH_BENCH_OUT=DIR` keeps the particle files and both tools' meshes there (floodsph's
+//! written after timing) instead of in a temporary directory.
 //!
 //! What is compared:
 //! - Particles: the shapes of `benches/reconstruct.rs` (a block at rest, a dam-break-like block
-//!   with a sloped sheet; 100 k and 1 M particles) and a lattice sphere of radius `R = 10 s`.
+//!   with a sloped sheet; 100 k and 1 M particles), the 100 k block shifted by a third of a cube
+//!   off the grid planes, and a lattice sphere of radius `R = 10 s`.
 //!   Positions are rounded to f32 once; both tools get those same values (floodsph in memory,
 //!   splashsurf through a binary PLY point file, which is exact for f32).
 //! - Resolution: spacing `s = 0.1 m`, particle radius `r = s/2`; cube `0.5 r = s/4` for both
@@ -250,6 +253,13 @@ fn sphere_error(mesh: &SurfaceMesh) -> SphereError {
     }
 }
 
+fn keep_floodsph_mesh(dir: Option<&Path>, name: &str, mesh: &SurfaceMesh) {
+    if let Some(dir) = dir {
+        let path = dir.join(format!("{name}_floodsph.ply"));
+        floodsph::ply::write_ply(&path, mesh).expect("write floodsph's mesh");
+    }
+}
+
 fn splashsurf_binary() -> Option<PathBuf> {
     std::env::var_os("FLOODSPH_SPLASHSURF").map(PathBuf::from)
 }
@@ -267,7 +277,12 @@ fn main() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", binary.display()));
     let quick = std::env::var_os("FLOODSPH_BENCH_QUICK").is_some();
-    let dir = tempfile::tempdir().expect("temp dir");
+    let temp = tempfile::tempdir().expect("temp dir");
+    let keep = std::env::var_os("FLOODSPH_BENCH_OUT").map(PathBuf::from);
+    if let Some(dir) = &keep {
+        std::fs::create_dir_all(dir).expect("create FLOODSPH_BENCH_OUT");
+    }
+    let dir = keep.as_deref().unwrap_or(temp.path());
     println!(
         "floodsph vs {version}: s = {S} m, cube s/4 = {CELL} m, support 2s = {H} m, {} threads",
         rayon::current_num_threads()
@@ -277,8 +292,17 @@ fn main() {
         rayon::current_num_threads()
     );
 
+    // The lattice block's faces fall on grid planes of both tools' grids (origins at multiples
+    // of the cube); the shifted copy, by a third of a cube, shows what that does to the
+    // triangle counts.
+    let shift = Vec3::repeat(CELL / 3.0);
+    let shifted: Vec<Vec3> = block(47, 47, 46)
+        .into_iter()
+        .map(|p| round_f32(p + shift))
+        .collect();
     let mut cases = vec![
         ("block 100k", block(47, 47, 46)),
+        ("block 100k +c/3", shifted),
         ("dam break 100k", dam_break(37)),
     ];
     if !quick {
@@ -299,9 +323,13 @@ fn main() {
     );
     for (name, points) in &cases {
         let repeats = if points.len() > 500_000 { 1 } else { 3 };
-        let file_name = name.replace(' ', "_");
+        let file_name: String = name
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
         let ours = floodsph(points, repeats);
-        let theirs = splashsurf(&binary, dir.path(), &file_name, points, repeats);
+        let theirs = splashsurf(&binary, dir, &file_name, points, repeats);
+        keep_floodsph_mesh(keep.as_deref(), &file_name, &ours.mesh);
         let splash_reconstruction = theirs.reconstruction.unwrap_or(f64::NAN);
         println!(
             "{name:<16} {:>9} {:>11.3} {:>11.3} {:>12.3} {:>7.2} {:>11} {:>11}",
@@ -326,7 +354,8 @@ fn main() {
         points.len()
     );
     let ours = floodsph(&points, 1);
-    let theirs = splashsurf(&binary, dir.path(), "sphere", &points, 1);
+    let theirs = splashsurf(&binary, dir, "sphere", &points, 1);
+    keep_floodsph_mesh(keep.as_deref(), "sphere", &ours.mesh);
     for (tool, run) in [("floodsph", &ours), ("splashsurf", &theirs)] {
         let e = sphere_error(&run.mesh);
         println!(
