@@ -27,7 +27,8 @@
 //!   input or output); splashsurf as a process (best wall time of the repeats: reading the PLY
 //!   points, reconstructing, writing the PLY mesh), and from its own timing report the
 //!   reconstruction alone (its `surface reconstruction` scope less the scopes that read the
-//!   points and write the mesh), which is what the ratio uses.
+//!   points and write the mesh), which is what the ratio uses. CPU seconds (user + system, from
+//!   /proc) of the best repeats are printed too: on a shared machine they move less than wall.
 //!
 //! It prints figures and asserts nothing about them (only that each tool produced a mesh).
 
@@ -121,10 +122,31 @@ fn write_points(path: &Path, points: &[Vec3]) {
     out.flush().expect("write point file");
 }
 
+/// CPU seconds (user + system) of this process (`own`) or of its waited-for children, from
+/// /proc (Linux; USER_HZ = 100): the machine may be shared, so wall time alone can mislead.
+fn cpu_seconds(children: bool) -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map(|(_, rest)| rest.split_whitespace().collect())
+        .unwrap_or_default();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // After the command name: state is field 0; utime, stime, cutime, cstime fields 11 to 14.
+    let first = if children { 13 } else { 11 };
+    (ticks(first) + ticks(first + 1)) / 100.0
+}
+
 struct Run {
     mesh: SurfaceMesh,
     /// Best wall time, s (floodsph: in process; splashsurf: the whole process).
     wall: f64,
+    /// CPU time of the best-wall repeat, s (splashsurf: the whole process).
+    cpu: f64,
     /// splashsurf only: its own profile of `reconstruct_surface`, s (best of the repeats).
     reconstruction: Option<f64>,
 }
@@ -134,18 +156,22 @@ fn floodsph(points: &[Vec3], repeats: usize) -> Run {
         cell_size: CELL,
         ..ReconstructionParameters::new(S, H)
     };
-    let mut best = f64::INFINITY;
+    let (mut best, mut best_cpu) = (f64::INFINITY, f64::NAN);
     let mut mesh = SurfaceMesh::default();
     for _ in 0..repeats {
-        let start = Instant::now();
+        let (start, cpu) = (Instant::now(), cpu_seconds(false));
         let (m, _) = reconstruct_surface(points, &params, None).expect("floodsph reconstruction");
-        best = best.min(start.elapsed().as_secs_f64());
+        let wall = start.elapsed().as_secs_f64();
+        if wall < best {
+            (best, best_cpu) = (wall, cpu_seconds(false) - cpu);
+        }
         mesh = m;
     }
     assert!(!mesh.is_empty(), "floodsph produced no surface");
     Run {
         mesh,
         wall: best,
+        cpu: best_cpu,
         reconstruction: None,
     }
 }
@@ -180,9 +206,9 @@ fn splashsurf(binary: &Path, dir: &Path, name: &str, points: &[Vec3], repeats: u
     let output = dir.join(format!("{name}_surface.ply"));
     write_points(&input, points);
     let threads = rayon::current_num_threads().to_string();
-    let (mut best, mut best_reconstruction) = (f64::INFINITY, None::<f64>);
+    let (mut best, mut best_cpu, mut best_reconstruction) = (f64::INFINITY, f64::NAN, None::<f64>);
     for _ in 0..repeats {
-        let start = Instant::now();
+        let (start, cpu) = (Instant::now(), cpu_seconds(true));
         let result = Command::new(binary)
             .arg("reconstruct")
             .arg(&input)
@@ -202,7 +228,9 @@ fn splashsurf(binary: &Path, dir: &Path, name: &str, points: &[Vec3], repeats: u
             String::from_utf8_lossy(&result.stderr)
         );
         assert!(result.status.success(), "splashsurf failed:\n{log}");
-        best = best.min(wall);
+        if wall < best {
+            (best, best_cpu) = (wall, cpu_seconds(true) - cpu);
+        }
         if let Some(t) = splashsurf_reconstruction_time(&log) {
             best_reconstruction = Some(best_reconstruction.map_or(t, |b| b.min(t)));
         }
@@ -212,6 +240,7 @@ fn splashsurf(binary: &Path, dir: &Path, name: &str, points: &[Vec3], repeats: u
     Run {
         mesh,
         wall: best,
+        cpu: best_cpu,
         reconstruction: best_reconstruction,
     }
 }
@@ -311,18 +340,20 @@ fn main() {
     }
     println!();
     println!(
-        "{:<16} {:>9} {:>11} {:>11} {:>12} {:>7} {:>11} {:>11}",
+        "{:<16} {:>9} {:>11} {:>11} {:>12} {:>7} {:>10} {:>10} {:>11} {:>11}",
         "case",
         "particles",
         "floodsph s",
         "splash s",
         "splash run s",
         "ratio",
+        "flood cpu",
+        "splash cpu",
         "tri flood",
         "tri splash"
     );
     for (name, points) in &cases {
-        let repeats = if points.len() > 500_000 { 1 } else { 3 };
+        let repeats = if points.len() > 500_000 { 2 } else { 3 };
         let file_name: String = name
             .chars()
             .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
@@ -332,19 +363,22 @@ fn main() {
         keep_floodsph_mesh(keep.as_deref(), &file_name, &ours.mesh);
         let splash_reconstruction = theirs.reconstruction.unwrap_or(f64::NAN);
         println!(
-            "{name:<16} {:>9} {:>11.3} {:>11.3} {:>12.3} {:>7.2} {:>11} {:>11}",
+            "{name:<16} {:>9} {:>11.3} {:>11.3} {:>12.3} {:>7.2} {:>10.2} {:>10.2} {:>11} {:>11}",
             points.len(),
             ours.wall,
             splash_reconstruction,
             theirs.wall,
             ours.wall / splash_reconstruction,
+            ours.cpu,
+            theirs.cpu,
             ours.mesh.triangles.len(),
             theirs.mesh.triangles.len()
         );
     }
     println!(
         "(floodsph s: reconstruct_surface in process; splash s: splashsurf's reconstruction from its \
-         timing report; splash run s: the splashsurf process, PLY in and out; ratio = floodsph s / splash s)"
+         timing report; splash run s: the splashsurf process, PLY in and out; ratio = floodsph s / splash s; \
+         cpu: user + system s of the same repeats, splashsurf's for the whole process)"
     );
 
     let points = sphere();
