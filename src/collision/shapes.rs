@@ -13,13 +13,10 @@
 use crate::bvh::BvhError;
 use crate::geometry::{FaceId, SurfaceField, SurfaceQuery, Vec3};
 
-/// A triangle mesh: vertices (m) and triangles as indices into them.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct TriMesh {
-    pub vertices: Vec<Vec3>,
-    pub triangles: Vec<[u32; 3]>,
-}
+pub use crate::mesh::TriMesh;
 
+/// Generators of test shapes, appended to a mesh (not welded: each box face has its own
+/// vertices; [`TriMesh::from_triangles`] welds them where a consumer needs shared edges).
 impl TriMesh {
     /// Appends the axis-aligned box `[min, max]`, each face split into `cells × cells` quads
     /// (two triangles each), outward winding; `bottom = false` leaves out the `−z` face (a

@@ -21,8 +21,10 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// A triangle mesh: vertices in metres (world, Z up) and counter-clockwise triangles (seen from
-/// the side the normals point to). Built by [`TriMesh::from_triangles`], so vertices are welded,
-/// every vertex is used, and no triangle has zero area.
+/// the side the normals point to). Meshes read from files are built by
+/// [`TriMesh::from_triangles`], so their vertices are welded, every vertex is used, and no
+/// triangle has zero area; the test-shape generators of `collision::shapes` append unwelded
+/// faces.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
     pub vertices: Vec<Vec3>,
