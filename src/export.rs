@@ -145,11 +145,20 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
         ExportInput::Surface(surface) => vec![(surface.clone(), config.output.clone())],
         ExportInput::Sequence(dir) => sequence(dir, &config.output)?,
     };
-    // Read every surface before writing anything: a malformed one fails the run cleanly.
-    let surfaces: Vec<Option<SurfaceMesh>> = jobs
-        .iter()
-        .map(|(input, _)| input.as_deref().map(ply::read_ply).transpose())
-        .collect::<Result<_, _>>()?;
+    // A sequence is checked whole before anything is written (a malformed surface fails the
+    // run cleanly), then read again one surface at a time as it is written, so memory holds one
+    // mesh whatever the sequence's length. A single surface (perhaps stdin) is read once.
+    let mut single: Option<Option<SurfaceMesh>> = None;
+    match &config.input {
+        ExportInput::Surface(surface) => {
+            single = Some(surface.as_deref().map(ply::read_ply).transpose()?);
+        }
+        ExportInput::Sequence(_) => {
+            for path in jobs.iter().filter_map(|(input, _)| input.as_deref()) {
+                ply::read_ply(path)?;
+            }
+        }
+    }
     if let ExportInput::Sequence(_) = config.input {
         std::fs::create_dir_all(&config.output).map_err(|source| ExportError::Io {
             path: config.output.clone(),
@@ -158,7 +167,11 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
     }
     let progress = Progress::new(jobs.len() as u64, "documents", config.quiet);
     let mut summary = ExportSummary::default();
-    for ((_, target), water) in jobs.iter().zip(&surfaces) {
+    for (input, target) in &jobs {
+        let water = match single.take() {
+            Some(water) => water,
+            None => input.as_deref().map(ply::read_ply).transpose()?,
+        };
         let collada_error = |source| ExportError::Collada {
             path: target.clone(),
             source,
