@@ -170,17 +170,16 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     let speed_limit = scene.physics.equation_of_state.speed_of_sound();
 
     let mut restored_accelerations = None;
-    let (mut particles, mut clock, mut writer) = if options.resume {
+    let (mut particles, mut clock) = if options.resume {
         let checkpoint = Checkpoint::load(&options.output, scene)?;
         restored_accelerations = Some(decode_vectors(&checkpoint.solver_state));
-        let writer = FrameWriter::resume(&options.output, scene, checkpoint.frame + 1)?;
         let clock = Clock {
             frame: checkpoint.frame,
             time: checkpoint.time,
             step: checkpoint.step,
             removed: checkpoint.removed,
         };
-        (checkpoint.particles, clock, writer)
+        (checkpoint.particles, clock)
     } else {
         let positions = scene.fluid_positions();
         if positions.is_empty() {
@@ -202,24 +201,30 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             }
         }
         let particles = Particles::at_rest(positions, scene.physics.rest_density);
-        let writer = FrameWriter::new(&options.output, scene)?;
         let clock = Clock {
             frame: 0,
             time: 0.0,
             step: 0,
             removed: 0,
         };
-        (particles, clock, writer)
+        (particles, clock)
+    };
+    let particles_initial = particles.len();
+    let mut state_buffer = Vec::new();
+    // Before the writer touches the output directory: the last check that can refuse the run
+    // (the cell-index keys' bit budget for this many particles in this domain).
+    let first = solver
+        .initialise(&mut particles)
+        .map_err(SimulationError::Solver)?;
+    let mut writer = if options.resume {
+        FrameWriter::resume(&options.output, scene, clock.frame + 1)?
+    } else {
+        FrameWriter::new(&options.output, scene)?
     };
     if let Some(obstacle) = &obstacle {
         let hash = blake3::Hash::from_bytes(obstacle.grid.mesh_hash());
         writer.set_model_mesh_hash(hash.to_hex().to_string());
     }
-    let particles_initial = particles.len();
-    let mut state_buffer = Vec::new();
-    let first = solver
-        .initialise(&mut particles)
-        .map_err(SimulationError::Solver)?;
     clock.removed += first.removed as u64;
     if let Some(accelerations) = &restored_accelerations {
         if !solver.restore_accelerations(accelerations) {
