@@ -16,38 +16,12 @@ use floodsph::geometry::Vec3;
 use floodsph::reconstruct::{reconstruct_surface, ReconstructionParameters};
 use std::time::Instant;
 
-const S: f64 = 0.1;
+#[path = "common/particle_sets.rs"]
+mod particle_sets;
+use particle_sets::{block, dam_break, S};
+
 const H: f64 = 2.0 * S;
 
-fn block(nx: usize, ny: usize, nz: usize) -> Vec<Vec3> {
-    let mut points = Vec::with_capacity(nx * ny * nz);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                points.push(Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * S);
-            }
-        }
-    }
-    points
-}
-
-/// A block `n × n × n` and in front of it (along +x) a wedge `2n` long, as wide, whose height
-/// falls from `n` layers to 2.
-fn dam_break(n: usize) -> Vec<Vec3> {
-    let mut points = block(n, n, n);
-    for i in 0..2 * n {
-        let layers = n - ((n - 2) * (i + 1)) / (2 * n);
-        for k in 0..layers {
-            for j in 0..n {
-                points.push(Vec3::new((n + i) as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * S);
-            }
-        }
-    }
-    points
-}
-
-/// CPU time of this process (user + system), s, from /proc (Linux; USER_HZ = 100): the machine
-/// may be shared, so wall time alone can mislead.
 fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     let fields: Vec<&str> = stat

@@ -40,7 +40,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-const S: f64 = 0.1;
+#[path = "common/particle_sets.rs"]
+mod particle_sets;
+use particle_sets::S;
+
 const H: f64 = 2.0 * S;
 const CELL: f64 = S / 4.0;
 /// splashsurf's arguments for the same set-up (see the module doc).
@@ -56,35 +59,9 @@ fn round_f32(p: Vec3) -> Vec3 {
     p.map(|c| c as f32 as f64)
 }
 
-fn block(nx: usize, ny: usize, nz: usize) -> Vec<Vec3> {
-    let mut points = Vec::with_capacity(nx * ny * nz);
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                points.push(round_f32(
-                    Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * S,
-                ));
-            }
-        }
-    }
-    points
-}
-
-/// A block `n × n × n` and in front of it (along +x) a wedge `2n` long, as wide, whose height
-/// falls from `n` layers to 2 (the shape of `benches/reconstruct.rs`).
-fn dam_break(n: usize) -> Vec<Vec3> {
-    let mut points = block(n, n, n);
-    for i in 0..2 * n {
-        let layers = n - ((n - 2) * (i + 1)) / (2 * n);
-        for k in 0..layers {
-            for j in 0..n {
-                points.push(round_f32(
-                    Vec3::new((n + i) as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * S,
-                ));
-            }
-        }
-    }
-    points
+/// The set as splashsurf reads it back from the f32 PLY point file.
+fn rounded(points: Vec<Vec3>) -> Vec<Vec3> {
+    points.into_iter().map(round_f32).collect()
 }
 
 fn sphere() -> Vec<Vec3> {
@@ -325,18 +302,18 @@ fn main() {
     // of the cube); the shifted copy, by a third of a cube, shows what that does to the
     // triangle counts.
     let shift = Vec3::repeat(CELL / 3.0);
-    let shifted: Vec<Vec3> = block(47, 47, 46)
+    let shifted: Vec<Vec3> = particle_sets::block(47, 47, 46)
         .into_iter()
         .map(|p| round_f32(p + shift))
         .collect();
     let mut cases = vec![
-        ("block 100k", block(47, 47, 46)),
+        ("block 100k", rounded(particle_sets::block(47, 47, 46))),
         ("block 100k +c/3", shifted),
-        ("dam break 100k", dam_break(37)),
+        ("dam break 100k", rounded(particle_sets::dam_break(37))),
     ];
     if !quick {
-        cases.push(("block 1M", block(100, 100, 100)));
-        cases.push(("dam break 1M", dam_break(79)));
+        cases.push(("block 1M", rounded(particle_sets::block(100, 100, 100))));
+        cases.push(("dam break 1M", rounded(particle_sets::dam_break(79))));
     }
     println!();
     println!(
