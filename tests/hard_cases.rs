@@ -45,7 +45,10 @@ fn coincident_particles_stay_finite() {
         let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
         let stats = solver.step(&mut particles, dt, &NoCollider);
         assert_eq!(stats.non_finite, 0, "step {step}: non-finite particles");
-        assert_eq!(stats.removed, 0, "step {step}: a particle left the 20 m domain");
+        assert_eq!(
+            stats.removed, 0,
+            "step {step}: a particle left the 20 m domain"
+        );
         assert!(all_finite(&particles), "step {step}: NaN in the state");
     }
     assert_eq!(particles.len(), n_lattice + 2);
@@ -71,9 +74,12 @@ fn particles_on_face_edge_and_vertex_stay_finite() {
     let params = FluidParameters::water(s, 20.0);
     let h = params.support_radius;
     let field = AabbField::new(vec![floor], 10.0);
-    let collider =
-        DistanceCollider::new(&field, FluidSide::Outside, DistanceConfig::for_support_radius(h))
-            .unwrap();
+    let collider = DistanceCollider::new(
+        &field,
+        FluidSide::Outside,
+        DistanceConfig::for_support_radius(h),
+    )
+    .unwrap();
     let domain = (Vec3::repeat(-10.0), Vec3::repeat(10.0));
     let mut solver = Solver::new(params, NeighbourMethod::CellIndex, domain.0, domain.1).unwrap();
     solver.initialise(&mut particles).unwrap();
@@ -91,4 +97,167 @@ fn particles_on_face_edge_and_vertex_stay_finite() {
         let inside = x.x > 0.0 && x.x < 0.3 && x.y > 0.0 && x.y < 0.3 && x.z > -0.1 && x.z < -h;
         assert!(!inside, "particle at {x:?} went into the floor");
     }
+}
+
+// ------------------------------------------------------------------ CLI helpers
+
+use common::{data, Sandbox};
+use floodsph::frames::{frame_path, list_frames, read_frame, FrameData};
+use std::path::Path;
+
+const SIMULATE: &str = env!("CARGO_BIN_EXE_simulate");
+const PREPROCESS: &str = env!("CARGO_BIN_EXE_preprocess");
+const G: f64 = 9.81;
+
+fn preprocess(sb: &Sandbox, mesh: &Path, scale: f64, cell: f64, band: f64, name: &str) -> String {
+    let out = sb.path(name).to_str().unwrap().to_string();
+    let (scale, cell, band) = (scale.to_string(), cell.to_string(), band.to_string());
+    let args = [
+        mesh.to_str().unwrap(),
+        "-q",
+        "--up-axis",
+        "z",
+        "--scale",
+        &scale,
+        "--cell-size",
+        &cell,
+        "--band",
+        &band,
+        "-o",
+        &out,
+    ];
+    sb.run(PREPROCESS, &args, None).ok();
+    out
+}
+
+fn frames(dir: &Path) -> Vec<FrameData> {
+    list_frames(dir)
+        .unwrap()
+        .into_iter()
+        .map(|f| read_frame(frame_path(dir, f), Some(f)).unwrap())
+        .collect()
+}
+
+// ------------------------------------------------------------------ long rest
+
+/// 10 s of a water column at rest (tests/data/scenes/hard/long_rest.toml, 512 particles,
+/// s = 5 cm, H = 0.4 m, Tait c = 10 √(2 g H) = 28 m/s, default push-out `2 g / d`): nothing
+/// lost, nothing explodes, the column settles and then stays put.
+///
+/// Measured (see the report printed by this test): the column does not settle in 1 s at this
+/// resolution. Without boundary particles the particles along the floor and walls lack
+/// neighbours (the lattice's mean SPH density is 862 kg/m³, not 1000), and the column creeps
+/// into that deficit for about 7 s: the outer layers move from s/2 onto the walls and floor,
+/// the free surface sinks by 14.6 % of H, then stays within 0.1 mm for the last 3 s.
+#[test]
+fn long_rest_stays_at_rest_for_ten_seconds() {
+    let sb = Sandbox::new();
+    let scene = data("scenes/hard/long_rest.toml");
+    let mesh = data("scenes/validation/column_tank.obj");
+    let grid = preprocess(&sb, &mesh, 2.0, 0.025, 0.1, "tank.grid");
+    let out = sb.path("out");
+    let run = sb.run(
+        SIMULATE,
+        &[
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--grid",
+            &grid,
+        ],
+        None,
+    );
+    run.ok();
+    eprintln!("{}", run.stderr().lines().last().unwrap_or_default());
+    let all = frames(&out);
+    assert_eq!(all.len(), 21, "frames 0..=20 at 2 fps");
+    let (rho0, s, height) = (1000.0, 0.05, 0.4);
+    let c = 10.0 * (2.0 * G * height).sqrt();
+    let n = 512;
+    let mass = rho0 * s * s * s; // the lattice's mass per particle, near the calibrated one
+    let total_mass = mass * n as f64;
+    // (t, surface, kinetic energy, mean z, top particle, mean SPH density)
+    let mut rows = Vec::new();
+    for f in &all {
+        assert_eq!(f.len(), n, "frame {}: particles lost", f.frame);
+        assert!(
+            f.position.iter().flatten().all(|c| c.is_finite()),
+            "frame {}: non-finite position",
+            f.frame
+        );
+        // The free surface by volume: a column of uniform density has its centre of mass at
+        // H / 2 (the lattice sites sit at cell centres, so at t = 0 this is exactly H).
+        let mean_z = f.position.iter().map(|p| p[2] as f64).sum::<f64>() / n as f64;
+        let v = f.velocity.as_ref().unwrap();
+        let kinetic: f64 = v
+            .iter()
+            .map(|v| 0.5 * mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64)
+            .sum();
+        let top = f.position.iter().map(|p| p[2]).fold(f32::MIN, f32::max) as f64;
+        let density = f.density.as_ref().unwrap();
+        let mean_rho = density.iter().map(|&r| r as f64).sum::<f64>() / n as f64;
+        rows.push((f.time, 2.0 * mean_z, kinetic, mean_z, top, mean_rho));
+    }
+    for (t, surface, kinetic, _, top, rho) in &rows {
+        eprintln!(
+            "t {t:5.1} s: surface {surface:.4} m, top particle {top:.4} m, KE {kinetic:.3e} J, \
+             mean SPH density {rho:.1} kg/m³"
+        );
+    }
+    let potential = total_mass * G * height; // m g H of the whole column, 251 J
+    let first = rows[0];
+    let end = *rows.last().unwrap();
+    let settled = *rows.iter().find(|r| r.0 >= 7.0).unwrap();
+    let drift = (end.1 - settled.1).abs();
+    let sink = first.1 - end.1;
+    eprintln!(
+        "long rest: surface {:.4} m at 0 s, {:.4} m at 1 s, {:.4} m at 7 s, {:.4} m at 10 s \
+         (drift 7-10 s {:.2} mm); KE at 10 s {:.3e} J = {:.1e} m g H (m g H = {potential:.0} J)",
+        first.1,
+        rows.iter().find(|r| r.0 >= 1.0).unwrap().1,
+        settled.1,
+        end.1,
+        1e3 * drift,
+        end.2,
+        end.2 / potential
+    );
+    // Settling: the column may compact only into its SPH density deficit, H (1 − ρ̄(0)/ρ0)
+    // (measured ρ̄(0) = 862 kg/m³: 55 mm), plus the Tait compression g H / c² of H (2 mm),
+    // plus s / 10 for the particle surface's roughness. A particle leaking through the floor
+    // or a collapsing column sinks farther. Measured 58.5 mm against 62 mm.
+    let allowed_sink = height * (1.0 - first.5 / rho0) + height * G * height / (c * c) + 0.1 * s;
+    assert!(
+        sink > -0.1 * s && sink < allowed_sink,
+        "surface sank by {sink:.4} m (allowed {allowed_sink:.4} m)"
+    );
+    // Settled: over the last 3 s nothing should move. Bound s / 10 = 5 mm: a tenth of a particle
+    // layer, while one layer of 64 particles dropping by s moves the surface by 2 s / 8 = 12 mm.
+    // Measured 0.1 mm.
+    assert!(
+        drift < 0.1 * s,
+        "surface drifted by {drift:.4} m from 7 s to 10 s"
+    );
+    // Energy: the fluid is dissipative (artificial viscosity, restitution 0.45), so its kinetic
+    // energy can never exceed the potential energy the settling released, M g (z̄(0) − z̄(t)),
+    // plus the Tait elastic energy at most ½ M g H · g H / c² (0.6 J). An explosion breaks this
+    // at once. Measured: the worst frame (3.5 s, a layer rearranging) has 2.5 J of 15 J.
+    let elastic = 0.5 * potential * G * height / (c * c);
+    for r in &rows {
+        let released = total_mass * G * (first.3 - r.3);
+        assert!(
+            r.2 <= released.max(0.0) + elastic,
+            "t {:.1} s: kinetic energy {:.3e} J above the released {released:.3e} J + {elastic:.2} J",
+            r.0,
+            r.2
+        );
+    }
+    // At rest: KE at the end below 1e-3 m g H = 0.25 J, a mean speed of √(2 · 0.25 / 64) =
+    // 0.09 m/s, 3 % of the free-fall scale √(2 g H) = 2.8 m/s. Measured 1.3e-4 m g H.
+    assert!(
+        end.2 < 1e-3 * potential,
+        "kinetic energy {:.3e} J at 10 s (m g H = {potential:.0} J)",
+        end.2
+    );
+    // No particle thrown up: the top particle stays within two layers above the column.
+    assert!(end.4 < height + 2.0 * s, "a particle at {} m", end.4);
 }
