@@ -261,3 +261,141 @@ fn long_rest_stays_at_rest_for_ten_seconds() {
     // No particle thrown up: the top particle stays within two layers above the column.
     assert!(end.4 < height + 2.0 * s, "a particle at {} m", end.4);
 }
+
+// ------------------------------------------------------------------ scale
+
+/// The quasi-2D dam break (tests/data/scenes/validation/dam_break_2d.toml: a = 0.1 m, 1 600
+/// particles) with every length multiplied by `k` and every time by √k (Froude scaling: the
+/// speed of sound defaults to 10 √(2 g H), the push-out spring to 2 g / d, the time step to
+/// CFL·h / c and 1 / fps, so all of them follow by themselves). Viscosity is set to 0
+/// (inviscid): μ would have to scale as k^1.5 for the same Reynolds number, and the
+/// metre-scale run's artificial viscosity α, dimensionless, already carries the damping.
+fn scaled_dam_break(k: f64) -> String {
+    let l = |x: f64| format!("{:e}", x * k);
+    let t = |x: f64| format!("{:e}", x * k.sqrt());
+    format!(
+        "# dam_break_2d.toml scaled by k = {k:e} in length, √k in time (tests/hard_cases.rs)\n\
+         [simulation]\nduration = {}\nfps = {:e}\nparticle_spacing = {}\n\n\
+         [domain]\nmin = [{}, {}, {}]\nmax = [{}, {}, {}]\n\n\
+         [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [{}, {}, {}]\n\n\
+         [physics]\nviscosity = 0.0\n\n\
+         [model]\nmesh = \"flume.obj\"\nup_axis = \"z\"\nscale = {k:e}\nfluid_side = \"inside\"\n\n\
+         [collision]\nmethod = \"distance\"\n",
+        t(0.25),
+        100.0 / k.sqrt(),
+        l(0.01),
+        l(-0.05),
+        l(-0.05),
+        l(-0.05),
+        l(0.65),
+        l(0.13),
+        l(0.35),
+        l(0.1),
+        l(0.08),
+        l(0.2),
+    )
+}
+
+/// Runs the scaled dam break; `Ok(front)` with the dimensionless front (T, Z), T = t √(2 g / a),
+/// Z = (x_99 + s / 2) / a, or `Err(stderr)` when `simulate` refused it.
+fn run_scaled(sb: &Sandbox, k: f64) -> Result<Vec<(f64, f64)>, String> {
+    let name = format!("k{k:e}");
+    std::fs::create_dir_all(sb.path(&name)).unwrap();
+    std::fs::copy(
+        data("scenes/validation/flume.obj"),
+        sb.path(&format!("{name}/flume.obj")),
+    )
+    .unwrap();
+    let scene = sb.write(&format!("{name}/scene.toml"), scaled_dam_break(k));
+    let grid = preprocess(
+        sb,
+        &sb.path(&format!("{name}/flume.obj")),
+        k,
+        0.01 * k,
+        0.02 * k,
+        &format!("{name}/flume.grid"),
+    );
+    let out = sb.path(&format!("{name}/out"));
+    let run = sb.run(
+        SIMULATE,
+        &[
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--grid",
+            &grid,
+        ],
+        None,
+    );
+    if run.code() != 0 {
+        return Err(run.stderr());
+    }
+    eprintln!(
+        "k = {k:e}: {}",
+        run.stderr().lines().last().unwrap_or_default()
+    );
+    let (a, s) = (0.1 * k, 0.01 * k);
+    let scale = (2.0 * G / a).sqrt();
+    Ok(frames(&out)
+        .iter()
+        .map(|f| {
+            let mut x: Vec<f32> = f.position.iter().map(|p| p[0]).collect();
+            x.sort_by(f32::total_cmp);
+            let p99 = x[((x.len() - 1) as f64 * 0.99).round() as usize] as f64;
+            (f.time * scale, (p99 + 0.5 * s) / a)
+        })
+        .collect())
+}
+
+/// Millimetres (k = 1e-3: a 0.1 mm column, s = 10 µm) and kilometres (k = 1e3: a 100 m column,
+/// s = 10 m) against metres: the same dimensionless front Z(T). Measured worst |ΔZ| over the
+/// 26 frames (T = 0 to 3.5): 4.3e-3 at k = 1e-3, 6.4e-3 at k = 1e3.
+#[test]
+fn froude_scaled_dam_breaks_match_the_metre_scale() {
+    let sb = Sandbox::new();
+    let metre = run_scaled(&sb, 1.0).expect("the metre-scale dam break runs");
+    eprintln!(
+        "k = 1 front (T, Z): {}",
+        metre
+            .iter()
+            .map(|(t, z)| format!("({t:.2}, {z:.3})"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    for k in [1e-3, 1e3] {
+        match run_scaled(&sb, k) {
+            Ok(front) => {
+                assert_eq!(front.len(), metre.len(), "k = {k:e}: frame count");
+                let mut worst: f64 = 0.0;
+                for (m, f) in metre.iter().zip(&front) {
+                    // Frame i is at t = i / fps, so T agrees up to the rounding of √k.
+                    assert!(
+                        (m.0 - f.0).abs() < 1e-9 * m.0.max(1.0),
+                        "T {} vs {}",
+                        m.0,
+                        f.0
+                    );
+                    worst = worst.max((f.1 - m.1).abs());
+                }
+                eprintln!(
+                    "k = {k:e} front (T, Z): {}; worst |ΔZ| {worst:.2e}",
+                    front
+                        .iter()
+                        .map(|(t, z)| format!("({t:.2}, {z:.3})"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                );
+                // Tolerance: in exact arithmetic the scaled runs are the same run; they differ
+                // only by the rounding of k and √k (not powers of two) in every input, ~1e-16
+                // relative, which WCSPH amplifies over a few hundred steps of a splashing front.
+                // 0.05 in Z is half a spacing (s / a = 0.1), a tenth of the 0.5 Z the front
+                // moves per frame interval at its dZ/dT ≈ 1.3 (ΔT = 0.14), and a quarter of the
+                // experiments' own 20 % envelope (tests/simulate_physics.rs).
+                assert!(worst < 0.05, "k = {k:e}: front differs by {worst:.3} in Z");
+            }
+            // Both fit: the cell-index key budget depends on domain / h only, which the
+            // scaling keeps, so a refusal here would be a unit bug, not a limit.
+            Err(stderr) => panic!("k = {k:e}: simulate refused the scaled scene: {stderr}"),
+        }
+    }
+}
