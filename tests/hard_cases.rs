@@ -21,11 +21,13 @@ fn all_finite(p: &Particles) -> bool {
         && p.pressure.iter().all(|q| q.is_finite())
 }
 
-/// Two particles at exactly the same position inside a small block, gravity on: the pair has no
-/// direction between them, so it must contribute no pressure or viscosity gradient (a kernel
-/// gradient `x_ij / r` at r = 0 would be 0/0 = NaN and spread to every neighbour in one step).
-/// The solver skips coincident pairs (src/solver/muller2003.rs); their density still counts
-/// the pair (W(0) is finite), so they repel only through their neighbours and separate.
+/// Three particles at exactly the same position inside a small free-falling block, gravity on:
+/// a coincident pair has no direction between them, so it must contribute no pressure or
+/// viscosity gradient (a kernel gradient `x_ij / r` at r = 0 would be 0/0 = NaN and spread to
+/// every neighbour in one step). The solver skips such pairs (src/solver/muller2003.rs); their
+/// density still counts each other (W(0) is finite). Identical particles then get identical
+/// accelerations up to round-off, so they stay (nearly) coincident: the r = 0 and r ≈ 0 paths
+/// are taken on every step, not just the first.
 #[test]
 fn coincident_particles_stay_finite() {
     let s = 0.05;
@@ -34,6 +36,7 @@ fn coincident_particles_stay_finite() {
     let twin = points[n_lattice / 2];
     points.push(twin); // exactly the same position as a lattice site
     points.push(twin); // and a third copy: three-way coincidence
+    let twins = [n_lattice / 2, n_lattice, n_lattice + 1].map(|i| i as u32);
     let mut particles = Particles::at_rest(points, 1000.0);
     let params = FluidParameters::water(s, 20.0);
     let domain = (Vec3::repeat(-10.0), Vec3::repeat(10.0));
@@ -41,17 +44,48 @@ fn coincident_particles_stay_finite() {
     let first = solver.initialise(&mut particles).unwrap();
     assert_eq!(first.non_finite, 0);
     assert!(all_finite(&particles), "NaN after initialise");
+    let mut time = 0.0;
+    let mut last = first;
     for step in 0..100 {
         let dt = solver.next_dt(&TimeStepping::adaptive(1e-3));
-        let stats = solver.step(&mut particles, dt, &NoCollider);
-        assert_eq!(stats.non_finite, 0, "step {step}: non-finite particles");
-        assert_eq!(
-            stats.removed, 0,
-            "step {step}: a particle left the 20 m domain"
-        );
+        last = solver.step(&mut particles, dt, &NoCollider);
+        time += dt;
+        assert_eq!(last.non_finite, 0, "step {step}: non-finite particles");
+        assert_eq!(last.removed, 0, "step {step}: left the 20 m domain");
         assert!(all_finite(&particles), "step {step}: NaN in the state");
     }
     assert_eq!(particles.len(), n_lattice + 2);
+    let at = |id: u32| {
+        let i = particles.id.iter().position(|p| p.0 == id).unwrap();
+        particles.position[i]
+    };
+    let spread = twins
+        .iter()
+        .map(|&id| (at(id) - at(twins[0])).norm())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "coincident: {time:.4} s, max speed {:.3} m/s (g t = {:.3}), max |a| {:.1} m/s², \
+         twins {spread:e} m apart",
+        last.max_speed,
+        9.81 * time,
+        last.max_acceleration
+    );
+    // Identical states give identical accelerations up to the order of the neighbour sums, so
+    // the three stay together to round-off (measured 1.2e-16 m after 100 steps; 1e-12 m is a
+    // ten-billionth of the spacing): the coincident pair neither exploded apart nor got stuck
+    // as NaN.
+    assert!(
+        spread < 1e-12,
+        "the coincident particles are {spread:e} m apart"
+    );
+    // No blow-up: a free-falling block feels g plus its own pressure (its surface layer lacks
+    // neighbours, its interior is at rest density); an r = 0 singularity would give |a| of
+    // order c² / s = 8 000 m/s². Bound 3 g; measured 10.1 m/s² (≈ g).
+    assert!(
+        last.max_acceleration < 3.0 * 9.81,
+        "max |a| {} m/s²",
+        last.max_acceleration
+    );
 }
 
 /// Particles exactly on the top face, on an edge and on a vertex of a solid floor box, with a
@@ -65,7 +99,7 @@ fn particles_on_face_edge_and_vertex_stay_finite() {
     let s = 0.05;
     let floor = (Vec3::new(0.0, 0.0, -0.1), Vec3::new(0.3, 0.3, 0.0));
     let mut points = lattice_block(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.3, 0.3, 0.15), s);
-    points.push(Vec3::new(0.15, 0.15, 0.0)); // on the top face, coincident with the lattice site there
+    points.push(Vec3::new(0.15, 0.15, 0.0)); // on the top face
     points.push(Vec3::new(0.0, 0.15, 0.0)); // on the top edge at x = 0
     points.push(Vec3::new(0.0, 0.0, 0.0)); // on the vertex
     points.push(Vec3::new(0.0, 0.0, 0.0)); // and a second one on the same vertex
@@ -91,6 +125,12 @@ fn particles_on_face_edge_and_vertex_stay_finite() {
         assert!(all_finite(&particles), "step {step}: NaN in the state");
     }
     assert_eq!(particles.len(), n, "particles removed");
+    let lowest = particles
+        .position
+        .iter()
+        .map(|x| x.z)
+        .fold(f64::MAX, f64::min);
+    eprintln!("on faces: lowest particle z = {lowest:.4} m (band d = h = {h} m)");
     for x in &particles.position {
         // Particles may slide off the floor's sides (the floor is a finite box), but none may
         // end inside the solid: inside means all of x, y in (0, 0.3) and z in (−0.1, −h).
