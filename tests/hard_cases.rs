@@ -91,9 +91,8 @@ fn coincident_particles_stay_finite() {
 /// Particles exactly on the top face, on an edge and on a vertex of a solid floor box, with a
 /// coincident pair among them, falling under gravity onto that floor through the distance
 /// collider: the closest-point normal is defined on faces, edges and vertices
-/// (`shapes::box_query`), so nothing becomes NaN and no particle goes through the floor
-/// (z ≥ −d: the collider pushes back within its band d = h; through the floor would be
-/// z < −0.1 m, the box's bottom).
+/// (`shapes::box_query`), so nothing becomes NaN and no particle ends inside the floor (those
+/// at its rim slide off its sides and fall past it: the floor is a finite box).
 #[test]
 fn particles_on_face_edge_and_vertex_stay_finite() {
     let s = 0.05;
@@ -133,8 +132,12 @@ fn particles_on_face_edge_and_vertex_stay_finite() {
     eprintln!("on faces: lowest particle z = {lowest:.4} m (band d = h = {h} m)");
     for x in &particles.position {
         // Particles may slide off the floor's sides (the floor is a finite box), but none may
-        // end inside the solid: inside means all of x, y in (0, 0.3) and z in (−0.1, −h).
-        let inside = x.x > 0.0 && x.x < 0.3 && x.y > 0.0 && x.y < 0.3 && x.z > -0.1 && x.z < -h;
+        // end inside the solid: the collider projects a particle that crossed a face back to
+        // ε = 1e-3 h on the fluid side, so "inside" is deeper than 1e-9 m (round-off) behind
+        // every face.
+        let e = 1e-9;
+        let inside =
+            x.x > e && x.x < 0.3 - e && x.y > e && x.y < 0.3 - e && x.z > -0.1 + e && x.z < -e;
         assert!(!inside, "particle at {x:?} went into the floor");
     }
 }
