@@ -220,6 +220,41 @@ impl NeighbourLists {
     }
 }
 
+/// Stable counting sort of particles by bucket (a grid cell or a hash bucket): `start` gets the
+/// `buckets + 1` offsets into `order`, `order` the particle indices bucket by bucket (ascending
+/// within a bucket, so neighbour lists come out in a defined order), and `sorted_positions` the
+/// positions in that order (contiguous memory for the neighbour loop). Buffers are reused.
+pub(crate) fn counting_sort(
+    bucket_of: &[u32],
+    buckets: usize,
+    positions: &[Vec3],
+    start: &mut Vec<u32>,
+    order: &mut Vec<u32>,
+    sorted_positions: &mut Vec<Vec3>,
+) {
+    start.clear();
+    start.resize(buckets + 1, 0);
+    for &b in bucket_of {
+        start[b as usize + 1] += 1;
+    }
+    for b in 0..buckets {
+        start[b + 1] += start[b];
+    }
+    order.resize(bucket_of.len(), 0);
+    // Scatter with a moving cursor per bucket, then restore the starts.
+    for (p, &b) in bucket_of.iter().enumerate() {
+        let slot = &mut start[b as usize];
+        order[*slot as usize] = p as u32;
+        *slot += 1;
+    }
+    for b in (1..=buckets).rev() {
+        start[b] = start[b - 1];
+    }
+    start[0] = 0;
+    sorted_positions.clear();
+    sorted_positions.extend(order.iter().map(|&p| positions[p as usize]));
+}
+
 /// Writes to the front of `slots` the indices `first + q` of the `candidates[q]` closer than
 /// `h` to `x` (`|x − y|² < h²`), ascending, and returns how many. `slots` must hold
 /// `candidates.len()` entries. Branch-free: only one in six candidates of a cell search is a

@@ -65,28 +65,14 @@ impl SpatialHash {
             .for_each(|(b, x)| *b = this.hash(this.grid.cell(x)));
         self.bucket_of = bucket_of;
 
-        self.bucket_start.clear();
-        self.bucket_start.resize(buckets + 1, 0);
-        for &b in &self.bucket_of {
-            self.bucket_start[b as usize + 1] += 1;
-        }
-        for b in 0..buckets {
-            self.bucket_start[b + 1] += self.bucket_start[b];
-        }
-        self.by_bucket.resize(n, 0);
-        for (p, &b) in self.bucket_of.iter().enumerate() {
-            let slot = &mut self.bucket_start[b as usize];
-            self.by_bucket[*slot as usize] = p as u32;
-            *slot += 1;
-        }
-        for b in (1..=buckets).rev() {
-            self.bucket_start[b] = self.bucket_start[b - 1];
-        }
-        self.bucket_start[0] = 0;
-        self.by_bucket_positions.clear();
-        let by_bucket = &self.by_bucket;
-        self.by_bucket_positions
-            .extend(by_bucket.iter().map(|&p| positions[p as usize]));
+        super::counting_sort(
+            &self.bucket_of,
+            buckets,
+            positions,
+            &mut self.bucket_start,
+            &mut self.by_bucket,
+            &mut self.by_bucket_positions,
+        );
 
         let this = &*self;
         let h2 = this.grid.support_radius_sq;

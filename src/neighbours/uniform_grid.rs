@@ -57,30 +57,14 @@ impl UniformGrid {
             .for_each(|(c, x)| *c = this.linear(this.grid.cell(x)) as u32);
         self.cell_of = cell_of;
 
-        // Counting sort: counts, exclusive prefix sum, stable scatter.
-        self.cell_start.clear();
-        self.cell_start.resize(cells + 1, 0);
-        for &c in &self.cell_of {
-            self.cell_start[c as usize + 1] += 1;
-        }
-        for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.by_cell.resize(n, 0);
-        // Scatter with a moving cursor per cell, then restore the starts.
-        for (p, &c) in self.cell_of.iter().enumerate() {
-            let slot = &mut self.cell_start[c as usize];
-            self.by_cell[*slot as usize] = p as u32;
-            *slot += 1;
-        }
-        for c in (1..=cells).rev() {
-            self.cell_start[c] = self.cell_start[c - 1];
-        }
-        self.cell_start[0] = 0;
-        self.by_cell_positions.clear();
-        let by_cell = &self.by_cell;
-        self.by_cell_positions
-            .extend(by_cell.iter().map(|&p| positions[p as usize]));
+        super::counting_sort(
+            &self.cell_of,
+            cells,
+            positions,
+            &mut self.cell_start,
+            &mut self.by_cell,
+            &mut self.by_cell_positions,
+        );
 
         let this = &*self;
         let h2 = this.grid.support_radius_sq;
