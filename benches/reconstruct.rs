@@ -18,25 +18,9 @@ use std::time::Instant;
 
 #[path = "common/particle_sets.rs"]
 mod particle_sets;
-use particle_sets::{block, dam_break, S};
+use particle_sets::{block, cpu_seconds, dam_break, S};
 
 const H: f64 = 2.0 * S;
-
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit_once(')')
-        .map(|(_, rest)| rest.split_whitespace().collect())
-        .unwrap_or_default();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|f| f.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
-    // After the command name: state is field 0, utime field 11, stime field 12.
-    (ticks(11) + ticks(12)) / 100.0
-}
 
 fn time_case(name: &str, particles: &[Vec3], cell: f64, label: &str) {
     let params = ReconstructionParameters {
@@ -48,10 +32,10 @@ fn time_case(name: &str, particles: &[Vec3], cell: f64, label: &str) {
     let mut stats = None;
     let repeats = if particles.len() > 500_000 { 2 } else { 3 };
     for _ in 0..repeats {
-        let (start, cpu) = (Instant::now(), cpu_seconds());
+        let (start, cpu) = (Instant::now(), cpu_seconds(false));
         let (mesh, s) = reconstruct_surface(particles, &params, None).expect("reconstruction");
         best = best.min(start.elapsed().as_secs_f64());
-        best_cpu = best_cpu.min(cpu_seconds() - cpu);
+        best_cpu = best_cpu.min(cpu_seconds(false) - cpu);
         assert!(!mesh.is_empty());
         stats = Some(s);
     }

@@ -42,7 +42,7 @@ use std::time::Instant;
 
 #[path = "common/particle_sets.rs"]
 mod particle_sets;
-use particle_sets::S;
+use particle_sets::{cpu_seconds, S};
 
 const H: f64 = 2.0 * S;
 const CELL: f64 = S / 4.0;
@@ -97,25 +97,6 @@ fn write_points(path: &Path, points: &[Vec3]) {
         }
     }
     out.flush().expect("write point file");
-}
-
-/// CPU seconds (user + system) of this process (`own`) or of its waited-for children, from
-/// /proc (Linux; USER_HZ = 100): the machine may be shared, so wall time alone can mislead.
-fn cpu_seconds(children: bool) -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit_once(')')
-        .map(|(_, rest)| rest.split_whitespace().collect())
-        .unwrap_or_default();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|f| f.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
-    // After the command name: state is field 0; utime, stime, cutime, cstime fields 11 to 14.
-    let first = if children { 13 } else { 11 };
-    (ticks(first) + ticks(first + 1)) / 100.0
 }
 
 struct Run {

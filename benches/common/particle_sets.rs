@@ -1,5 +1,5 @@
-//! Particle sets shared by the surface benchmarks (`benches/reconstruct.rs`,
-//! `benches/splashsurf.rs`), so both time the same shapes: lattice sites at spacing `S`.
+//! What the surface benchmarks (`benches/reconstruct.rs`, `benches/splashsurf.rs`) share: the
+//! particle sets, so both time the same shapes (lattice sites at spacing `S`), and the CPU clock.
 
 use floodsph::geometry::Vec3;
 
@@ -32,4 +32,24 @@ pub fn dam_break(n: usize) -> Vec<Vec3> {
         }
     }
     points
+}
+
+/// CPU seconds (user + system) of this process (`children = false`) or of its waited-for
+/// children, from /proc (Linux; USER_HZ = 100; 0 elsewhere): the machine may be shared, so wall
+/// time alone can mislead.
+pub fn cpu_seconds(children: bool) -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map(|(_, rest)| rest.split_whitespace().collect())
+        .unwrap_or_default();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // After the command name: state is field 0; utime, stime, cutime, cstime fields 11 to 14.
+    let first = if children { 13 } else { 11 };
+    (ticks(first) + ticks(first + 1)) / 100.0
 }
