@@ -59,6 +59,43 @@ impl EquationOfState {
         p.max(0.0)
     }
 
+    /// The density, kg/m³, at which the pressure is `pressure` (Pa, ≥ 0): the inverse of
+    /// [`pressure`](Self::pressure) above the clamp (a hydrostatic initial state).
+    pub fn density(&self, pressure: f64, rest_density: f64) -> f64 {
+        let p = pressure.max(0.0);
+        match *self {
+            EquationOfState::Linear { stiffness } => rest_density + p / stiffness,
+            EquationOfState::Tait {
+                speed_of_sound,
+                gamma,
+            } => {
+                let b = rest_density * speed_of_sound * speed_of_sound / gamma;
+                rest_density * (1.0 + p / b).powf(1.0 / gamma)
+            }
+        }
+    }
+
+    /// `dp/dρ` at `density` (kg/m³), m²/s², above the clamp: the square of the local speed of
+    /// sound (`k`, or `c² (ρ/ρ0)^(γ−1)` for Tait).
+    #[inline]
+    pub fn pressure_derivative(&self, density: f64, rest_density: f64) -> f64 {
+        match *self {
+            EquationOfState::Linear { stiffness } => stiffness,
+            EquationOfState::Tait {
+                speed_of_sound,
+                gamma,
+            } => {
+                let ratio = density / rest_density;
+                let power = if gamma == 7.0 {
+                    ratio.powi(6)
+                } else {
+                    ratio.powf(gamma - 1.0)
+                };
+                speed_of_sound * speed_of_sound * power
+            }
+        }
+    }
+
     /// The speed of sound at rest density, m/s: `√k` for the linear equation, `c` for Tait.
     pub fn speed_of_sound(&self) -> f64 {
         match *self {

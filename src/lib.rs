@@ -31,3 +31,5 @@ pub mod scene;
 pub mod simulation;
 pub mod solver;
 pub mod surface_mesh;
+pub mod volume_map;
+pub mod walls;

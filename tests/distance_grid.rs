@@ -343,6 +343,19 @@ fn file_round_trip_and_refusals() {
     grid.save(&path).unwrap();
     let loaded = DistanceGrid::load(&path).unwrap();
     assert_eq!(&loaded, grid);
+    // With a volume map (the layer after the cell table), the round trip is exact too.
+    let mut mapped = grid.clone();
+    mapped
+        .build_volume_map(
+            1.0,
+            None,
+            &floodsph::volume_map::build::pseudonormal_winding,
+            None,
+        )
+        .unwrap();
+    let mapped_path = dir.path().join("mapped.grid");
+    mapped.save(&mapped_path).unwrap();
+    assert_eq!(DistanceGrid::load(&mapped_path).unwrap(), mapped);
     loaded
         .check_built_from(&small_city(), grid.params())
         .unwrap();
@@ -385,7 +398,7 @@ fn file_round_trip_and_refusals() {
     damaged(
         "version.grid",
         &version,
-        "grid format version 1 expected, found 3",
+        "grid format version 2 expected, found 3",
     );
     let mut longer = bytes.clone();
     longer.extend_from_slice(b"junk");

@@ -189,15 +189,14 @@ fn fluid_inside_the_model_is_refused_with_the_count() {
 
 /// Kills a run (SIGKILL) once frame 5 exists, then resumes it: the frames equal an
 /// uninterrupted run's, and every frame written before the kill was readable.
-fn resume_after_kill(sb: &Sandbox, scene: &Path) {
+fn resume_after_kill(sb: &Sandbox, scene: &Path, g: &Path) {
     let scene = scene.to_path_buf();
-    let g = grid(sb, &validation("small_tank.obj"), "tank.grid", 0.04);
-    simulate(sb, &scene, "reference", &g, &[]).ok();
+    simulate(sb, &scene, "reference", g, &[]).ok();
 
     let mut command = sb.bin(SIMULATE);
     command
         .args([scene.to_str().unwrap(), "-q", "-o", "killed", "--grid"])
-        .arg(&g)
+        .arg(g)
         .stdout(Stdio::null())
         .stderr(Stdio::null());
     let mut child = command.spawn().unwrap();
@@ -226,8 +225,12 @@ fn resume_after_kill(sb: &Sandbox, scene: &Path) {
         assert_eq!(read.len(), 250);
     }
 
-    simulate(sb, &scene, "killed", &g, &["--resume"]).ok();
+    simulate(sb, &scene, "killed", g, &["--resume"]).ok();
     assert_same_frames(&sb.path("reference"), &killed);
+}
+
+fn tank_grid(sb: &Sandbox) -> PathBuf {
+    grid(sb, &validation("small_tank.obj"), "tank.grid", 0.04)
 }
 
 /// The scene as written (water's viscosity, artificial viscosity 0.05).
@@ -241,7 +244,22 @@ fn resume_after_kill(sb: &Sandbox, scene: &Path) {
 /// checkpoint's `solver_state` and restore them instead of recomputing (src/solver).
 #[test]
 fn resume_after_kill_gives_the_same_bytes() {
-    resume_after_kill(&Sandbox::new(), &validation("small_dam.toml"));
+    let sb = Sandbox::new();
+    let g = tank_grid(&sb);
+    resume_after_kill(&sb, &validation("small_dam.toml"), &g);
+}
+
+/// The same with the volume-map walls and the continuity equation: the checkpoint's densities
+/// are the integrated state, and the resumed run gives the same bytes.
+#[test]
+fn resume_after_kill_gives_the_same_bytes_with_volume_map_walls() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("method = \"distance\"", "method = \"volume-map\"")
+    });
+    common::tank_grid_with_volume_map(&sb, "small_tank.obj", 0.04, "mapped.grid");
+    let g = sb.path("mapped.grid");
+    resume_after_kill(&sb, &scene, &g);
 }
 
 /// The same with an inviscid fluid, where the recomputed accelerations are exact: the kill,
@@ -255,7 +273,8 @@ fn resume_after_kill_gives_the_same_bytes_inviscid() {
             "[physics]\nviscosity = 0.0\nartificial_viscosity = 0.0\n\n[model]",
         )
     });
-    resume_after_kill(&sb, &scene);
+    let g = tank_grid(&sb);
+    resume_after_kill(&sb, &scene, &g);
 }
 
 fn run_with_threads(sb: &Sandbox, scene: &Path, grid: &Path, out: &str, threads: &str) {

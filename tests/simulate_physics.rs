@@ -207,14 +207,10 @@ fn city_keeps_every_particle_out_of_buildings_and_ground_with_both_methods() {
 /// Reference: tests/data/reference/hydrostatic_tank_pressure.csv, `p = ρ g (H − z)`, read here as
 /// `p/(ρ g H)` against `z/H` and rescaled to the column.
 fn hydrostatic_reference() -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(data("reference/hydrostatic_tank_pressure.csv")).unwrap();
-    text.lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
-            (f[0], f[2]) // z/H (H = 1 m), p/(ρ g H)
-        })
+    // z/H (H = 1 m), p/(ρ g H)
+    common::reference_rows("hydrostatic_tank_pressure.csv")
+        .into_iter()
+        .map(|f| (f[0], f[2]))
         .collect()
 }
 
@@ -361,14 +357,9 @@ fn hydrostatic_column_matches_rho_g_depth() {
 
 /// `(T, Z)` rows of a reference CSV.
 fn reference_front(name: &str) -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(data(&format!("reference/{name}"))).unwrap();
-    text.lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
-            (f[0], f[1])
-        })
+    common::reference_rows(name)
+        .into_iter()
+        .map(|f| (f[0], f[1]))
         .collect()
 }
 

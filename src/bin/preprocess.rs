@@ -9,6 +9,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use floodsph::cli::{run, CliError};
+use floodsph::collision::FluidSide;
 use floodsph::distance_grid::run::{build_grid_file, parse_bytes, probe, BuildConfig};
 use floodsph::distance_grid::GridParams;
 use floodsph::mesh::{ObjOptions, UpAxis};
@@ -51,14 +52,16 @@ struct BuildArgs {
     /// The grid file to write.
     #[arg(short, long, required = true, value_name = "GRID")]
     output: Option<PathBuf>,
-    /// SPH support radius h, m: the defaults are band = h, cell size = h/2.
-    #[arg(
-        long,
-        value_name = "METRES",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    support_radius: f64,
+    /// SPH support radius h of the scene, m: builds the boundary volume map for h (the
+    /// volume-map wall model needs it) and makes band = h, cell size = h/2 the defaults.
+    /// Without it no map is built, and band and cell size default to 1 m and 0.5 m.
+    #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+    support_radius: Option<f64>,
+    /// Where the scene's fluid is (its `model.fluid_side`): outside (obstacles, a city),
+    /// inside (a tank) or both. With one side the volume map leaves out the cells wholly inside
+    /// the solid (smaller and faster to build); `simulate` refuses it for the other side.
+    #[arg(long, value_name = "SIDE", default_value = "both")]
+    fluid_side: String,
     /// Edge of a grid cell, m [default: h/2].
     #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
     cell_size: Option<f64>,
@@ -97,8 +100,11 @@ fn positive(flag: &str, value: f64) -> Result<f64, CliError> {
 impl TryFrom<BuildArgs> for BuildConfig {
     type Error = CliError;
     fn try_from(a: BuildArgs) -> Result<Self, CliError> {
-        let h = positive("--support-radius", a.support_radius)?;
-        let defaults = GridParams::for_support_radius(h);
+        let h = a
+            .support_radius
+            .map(|h| positive("--support-radius", h))
+            .transpose()?;
+        let defaults = GridParams::for_support_radius(h.unwrap_or(1.0));
         let params = GridParams {
             cell_size: positive("--cell-size", a.cell_size.unwrap_or(defaults.cell_size))?,
             band: positive("--band", a.band.unwrap_or(defaults.band))?,
@@ -113,6 +119,16 @@ impl TryFrom<BuildArgs> for BuildConfig {
             .up_axis
             .parse()
             .map_err(|e| CliError::bad_input(format!("--up-axis: {e}")))?;
+        let fluid_side = match a.fluid_side.to_ascii_lowercase().as_str() {
+            "both" => None,
+            "outside" => Some(FluidSide::Outside),
+            "inside" => Some(FluidSide::Inside),
+            other => {
+                return Err(CliError::bad_input(format!(
+                    "--fluid-side `{other}`: expected outside, inside or both"
+                )))
+            }
+        };
         let max_memory = parse_bytes(&a.max_memory)
             .map_err(|e| CliError::bad_input(format!("--max-memory: {e}")))?;
         let (Some(mesh), Some(output)) = (a.mesh, a.output) else {
@@ -127,6 +143,7 @@ impl TryFrom<BuildArgs> for BuildConfig {
             },
             params,
             support_radius: h,
+            fluid_side,
             cell_size_given: a.cell_size.is_some(),
             band_given: a.band.is_some(),
             max_memory,

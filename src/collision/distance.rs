@@ -187,7 +187,10 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
         ((b - q.closest_point).dot(&n) < 0.0).then_some(q)
     }
 
-    fn resolve_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3, dt: f64) -> Outcome {
+    /// Steps 1 and 2 of the response (crossing, wrong side): the particle ends on the fluid's
+    /// side. Returns the outcome and the query at the final position, `None` in the query when
+    /// the projections did not settle (`unresolved`) or the particle is beyond the band.
+    fn guard_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3) -> (Outcome, Option<SurfaceQuery>) {
         let cfg = &self.config;
         let mut out = Outcome::default();
         let mut q = self.field.query(x);
@@ -204,26 +207,27 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
                 q = self.field.query(x);
             }
         }
-        let mut settled = false;
         for _ in 0..MAX_PROJECT {
             let Some(qq) = q else {
-                settled = true;
-                break;
+                return (out, None);
             };
             let (n, fd) = self.oriented(&qq);
             if fd >= 0.0 {
-                settled = true;
-                break;
+                return (out, Some(qq));
             }
             *x = qq.closest_point + cfg.surface_offset * n;
             reflect_into(v, &n, cfg.restitution);
             out.projected = true;
             q = self.field.query(x);
         }
-        if !settled {
-            out.unresolved = true;
-            return out;
-        }
+        // Four projections without a check after the last: left where the last one put it.
+        out.unresolved = true;
+        (out, None)
+    }
+
+    fn resolve_one(&self, x0: &Vec3, x: &mut Vec3, v: &mut Vec3, dt: f64) -> Outcome {
+        let cfg = &self.config;
+        let (mut out, q) = self.guard_one(x0, x, v);
         if let Some(qq) = q {
             let (n, fd) = self.oriented(&qq);
             if fd < cfg.collision_distance {
@@ -233,6 +237,19 @@ impl<'a, F: SurfaceField> DistanceCollider<'a, F> {
             }
         }
         out
+    }
+
+    /// Only steps 1 and 2 (no reflection or push-out in the band): the last safety net of a wall
+    /// model whose forces keep the fluid off the walls.
+    pub fn guard(
+        &self,
+        old_positions: &[Vec3],
+        positions: &mut [Vec3],
+        velocities: &mut [Vec3],
+    ) -> CollisionStats {
+        resolve_each(old_positions, positions, velocities, |x0, x, v| {
+            self.guard_one(x0, x, v).0
+        })
     }
 }
 

@@ -219,6 +219,12 @@ pub trait Collider: Sync {
         velocities: &mut [Vec3],
         dt: f64,
     ) -> CollisionStats;
+
+    /// The wall model the solver's density and force passes add to their sums; `None` (the
+    /// paper's methods) adds nothing.
+    fn walls(&self) -> Option<&dyn crate::walls::WallModel> {
+        None
+    }
 }
 
 /// No model: the fluid is only bounded by the domain box.

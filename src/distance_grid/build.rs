@@ -269,15 +269,17 @@ pub fn build(
         candidates,
         corners: face_data.corners,
         boxes: face_data.boxes,
+        volume_map: None,
     };
     Ok((grid, stats))
 }
 
-struct Geometry {
-    origin: Vec3,
-    s: f64,
-    dims: [u32; 3],
-    nb: [u64; 3],
+/// The grid's lattice: where cells and bricks are.
+pub(crate) struct Geometry {
+    pub origin: Vec3,
+    pub s: f64,
+    pub dims: [u32; 3],
+    pub nb: [u64; 3],
 }
 
 struct Thresholds {
@@ -343,7 +345,13 @@ impl Geometry {
 
     /// Calls `emit` with the key of every brick with a cell centre possibly within `reach` of the
     /// triangle.
-    fn bricks_near(&self, t: &[Vec3; 3], aabb: &Aabb, reach: f64, mut emit: impl FnMut(u64)) {
+    pub(crate) fn bricks_near(
+        &self,
+        t: &[Vec3; 3],
+        aabb: &Aabb,
+        reach: f64,
+        mut emit: impl FnMut(u64),
+    ) {
         let grown = aabb.expanded(reach);
         let b = BRICK as f64;
         let mut range = [(0i64, 0i64); 3];

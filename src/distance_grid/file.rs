@@ -10,15 +10,17 @@
 
 use super::{DistanceGrid, GridError, GridParams, Pseudonormals, BRICK, BRICK_CELLS};
 use crate::atomic_file::write_atomically;
+use crate::collision::FluidSide;
 use crate::geometry::Vec3;
 use crate::mesh::{hash_parts, TriMesh};
+use crate::volume_map::{CellMap, ResidualOrder, VolumeMap, MAX_PLANES};
 use std::io::{self, Write};
 use std::path::Path;
 
 /// First 8 bytes of a grid file.
 pub const MAGIC: [u8; 8] = *b"FSPHGRID";
 /// The format version this build reads and writes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Bytes before the payload arrays.
 pub const HEADER_LEN: usize = 208;
 /// Offset of the first byte covered by the checksum.
@@ -51,7 +53,8 @@ impl DistanceGrid {
             faces: self.mesh.triangles.len() as u64,
             bricks: self.brick_keys.len() as u64,
             candidates: self.candidates.len() as u64,
-        })
+        }) + 8
+            + self.volume_map.as_ref().map_or(0, map_layer_len)
     }
 
     /// Everything from byte 48 on: the rest of the header, then the arrays.
@@ -96,6 +99,34 @@ impl DistanceGrid {
         )?;
         write_u32s(w, &mut buffer, self.cell_start.iter().copied())?;
         write_u32s(w, &mut buffer, self.candidates.iter().copied())?;
+        match &self.volume_map {
+            None => w.write_all(&0u64.to_le_bytes())?,
+            Some(map) => {
+                w.write_all(&map_layer_len(map).to_le_bytes())?;
+                w.write_all(&map.support_radius().to_le_bytes())?;
+                let side: u64 = match map.fluid_side() {
+                    None => 0,
+                    Some(FluidSide::Outside) => 1,
+                    Some(FluidSide::Inside) => 2,
+                };
+                w.write_all(&side.to_le_bytes())?;
+                for n in [map.slot_map().len(), map.cells().len(), map.values().len()] {
+                    w.write_all(&(n as u64).to_le_bytes())?;
+                }
+                write_u32s(w, &mut buffer, map.slot_map().iter().copied())?;
+                let cells = map.cells().iter().flat_map(|c| {
+                    let order = match c.order {
+                        ResidualOrder::None => 0u32,
+                        ResidualOrder::Linear => 1,
+                        ResidualOrder::Quadratic => 2,
+                    };
+                    let flags = c.full as u32 | order << 8;
+                    [c.planes[0], c.planes[1], c.planes[2], flags, c.residual]
+                });
+                write_u32s(w, &mut buffer, cells)?;
+                write_chunked(w, &mut buffer, map.values().iter().map(|v| v.to_le_bytes()))?;
+            }
+        }
         Ok(())
     }
 
@@ -174,7 +205,10 @@ impl DistanceGrid {
         // From here on the bytes are what `save` wrote, unless crafted: the checks below keep
         // a crafted file from making a query index out of bounds.
         let corrupt = |what: &str| Err(format!("inconsistent grid file ({what})"));
-        if brick as usize != BRICK || checked_payload_len(&counts) != Some(stated_payload) {
+        let Some(base_len) = checked_payload_len(&counts) else {
+            return corrupt("array sizes");
+        };
+        if brick as usize != BRICK || base_len.checked_add(8).is_none_or(|n| n > stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -210,6 +244,18 @@ impl DistanceGrid {
             .collect();
         let cell_start = data.u32s(nb * BRICK_CELLS + 1);
         let candidates = data.u32s(nc);
+        let layer_len = data.u64();
+        if Some(layer_len) != (stated_payload - base_len).checked_sub(8) {
+            return corrupt("volume map length");
+        }
+        let volume_map = if layer_len == 0 {
+            None
+        } else {
+            match read_map_layer(&mut data, layer_len, nb, nf) {
+                Some(map) => Some(map),
+                None => return corrupt("volume map"),
+            }
+        };
         if flat.iter().any(|&i| i as usize >= nv) {
             return corrupt("triangle index");
         }
@@ -250,8 +296,70 @@ impl DistanceGrid {
             brick_keys,
             cell_start,
             candidates,
+            volume_map,
         })
     }
+}
+
+/// Bytes of the volume map layer after its length field.
+fn map_layer_len(map: &VolumeMap) -> u64 {
+    16 + 24
+        + 4 * map.slot_map().len() as u64
+        + 4 * (MAX_PLANES as u64 + 2) * map.cells().len() as u64
+        + 4 * map.values().len() as u64
+}
+
+/// The volume map layer of `layer_len` bytes (after the length field); `None` if inconsistent.
+fn read_map_layer(
+    data: &mut Reader,
+    layer_len: u64,
+    bricks: usize,
+    faces: usize,
+) -> Option<VolumeMap> {
+    if layer_len < 40 {
+        return None;
+    }
+    let h = data.f64();
+    let side = match data.u64() {
+        0 => None,
+        1 => Some(FluidSide::Outside),
+        2 => Some(FluidSide::Inside),
+        _ => return None,
+    };
+    let (slots, cells, values) = (data.u64(), data.u64(), data.u64());
+    let expected = 40u64
+        .checked_add(slots.checked_mul(4)?)?
+        .checked_add(cells.checked_mul(4 * (MAX_PLANES as u64 + 2))?)?
+        .checked_add(values.checked_mul(4)?)?;
+    if expected != layer_len || slots != (bricks * BRICK_CELLS) as u64 {
+        return None;
+    }
+    let slot_map = data.u32s(slots as usize);
+    let raw = data.u32s(cells as usize * (MAX_PLANES + 2));
+    let mut parsed = Vec::with_capacity(cells as usize);
+    for c in raw.chunks_exact(MAX_PLANES + 2) {
+        let order = match c[3] >> 8 {
+            0 => ResidualOrder::None,
+            1 => ResidualOrder::Linear,
+            2 => ResidualOrder::Quadratic,
+            _ => return None,
+        };
+        if c[3] & !0x301 != 0 {
+            return None;
+        }
+        parsed.push(CellMap {
+            planes: [c[0], c[1], c[2]],
+            full: c[3] & 1 == 1,
+            order,
+            residual: c[4],
+        });
+    }
+    let values: Vec<f32> = data
+        .take(4 * values as usize)
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    VolumeMap::from_parts(h, side, slot_map, parsed, values, faces)
 }
 
 fn truncated(expected: u64, found: usize) -> String {

@@ -199,6 +199,8 @@ pub struct DistanceGrid {
     corners: Vec<[Vec3; 3]>,
     /// The bounding box of every face (derived): a cheap lower bound that skips most candidates.
     boxes: Vec<Aabb>,
+    /// The boundary volume map for one support radius, if built ([`crate::volume_map`]).
+    volume_map: Option<crate::volume_map::VolumeMap>,
 }
 
 impl DistanceGrid {
@@ -232,6 +234,25 @@ impl DistanceGrid {
     pub fn normals(&self) -> &Pseudonormals {
         &self.normals
     }
+    /// The boundary volume map, if the grid was built with one.
+    pub fn volume_map(&self) -> Option<&crate::volume_map::VolumeMap> {
+        self.volume_map.as_ref()
+    }
+
+    /// Builds and attaches the volume map for support radius `h` (m), replacing any; the
+    /// winding number decides the model's inside ([`crate::volume_map::build`]).
+    pub fn build_volume_map(
+        &mut self,
+        h: f64,
+        fluid_side: Option<crate::collision::FluidSide>,
+        winding: &crate::volume_map::build::Winding,
+        progress: Option<&(dyn Fn(u64, u64) + Sync)>,
+    ) -> Result<crate::volume_map::MapStats, GridError> {
+        let (map, stats) = crate::volume_map::build::build(self, h, fluid_side, winding, progress)?;
+        self.volume_map = Some(map);
+        Ok(stats)
+    }
+
     /// The [`TriMesh::hash`] of the mesh it was built from.
     pub fn mesh_hash(&self) -> [u8; 32] {
         self.mesh_hash
@@ -268,6 +289,7 @@ impl DistanceGrid {
             + self.brick_keys.len() as u64 * 8
             + self.cell_start.len() as u64 * 4
             + self.candidates.len() as u64 * 4
+            + self.volume_map.as_ref().map_or(0, |m| m.memory_bytes())
     }
 
     /// Counts over the stored cells (one pass over the table).
@@ -289,29 +311,70 @@ impl DistanceGrid {
         }
     }
 
-    /// The candidate faces of the cell holding `p` (`None`: outside the grid or an empty cell).
-    pub fn candidates_at(&self, p: &Vec3) -> Option<&[u32]> {
+    /// The cell holding `p`: its slot in the cell table (`brick · 512 + local`) and the
+    /// position of `p` inside it, each coordinate in [0, 1]; `None` outside the grid's box or in
+    /// a brick that is not stored.
+    pub(crate) fn cell_of(&self, p: &Vec3) -> Option<(usize, [f64; 3])> {
         let s = self.params.cell_size;
         let mut cell = [0usize; 3];
+        let mut within = [0.0; 3];
         for k in 0..3 {
-            let x = ((p[k] - self.origin[k]) / s).floor();
+            let x = (p[k] - self.origin[k]) / s;
+            let floor = x.floor();
             // Also false for NaN.
-            if !(x >= 0.0 && x < self.dims[k] as f64) {
+            if !(floor >= 0.0 && floor < self.dims[k] as f64) {
                 return None;
             }
-            cell[k] = x as usize;
+            cell[k] = floor as usize;
+            within[k] = x - floor;
         }
         let nb = brick_dims(self.dims);
         let key = ((cell[2] / BRICK) as u64 * nb[1] + (cell[1] / BRICK) as u64) * nb[0]
             + (cell[0] / BRICK) as u64;
         let brick = self.brick_keys.binary_search(&key).ok()?;
         let local = ((cell[2] % BRICK) * BRICK + cell[1] % BRICK) * BRICK + cell[0] % BRICK;
-        let slot = brick * BRICK_CELLS + local;
+        Some((brick * BRICK_CELLS + local, within))
+    }
+
+    /// The candidate faces of cell slot `slot` (empty for a cell that is not stored).
+    pub(crate) fn slot_candidates(&self, slot: usize) -> &[u32] {
         let (start, end) = (
             self.cell_start[slot] as usize,
             self.cell_start[slot + 1] as usize,
         );
-        (start < end).then(|| &self.candidates[start..end])
+        &self.candidates[start..end]
+    }
+
+    /// Keys of the stored bricks, ascending (`(bz · nby + by) · nbx + bx`).
+    pub(crate) fn brick_keys(&self) -> &[u64] {
+        &self.brick_keys
+    }
+
+    /// The corners of every face, in face order.
+    pub(crate) fn face_corners(&self) -> &[[Vec3; 3]] {
+        &self.corners
+    }
+
+    /// The bounding box of every face.
+    pub(crate) fn face_boxes(&self) -> &[Aabb] {
+        &self.boxes
+    }
+
+    /// The candidate faces of the cell holding `p` (`None`: outside the grid or an empty cell).
+    pub fn candidates_at(&self, p: &Vec3) -> Option<&[u32]> {
+        let (slot, _) = self.cell_of(p)?;
+        let faces = self.slot_candidates(slot);
+        (!faces.is_empty()).then_some(faces)
+    }
+
+    /// The nearest of `faces` to `p` (the exact answer of a brute-force search among them),
+    /// whatever the band: for callers that know `faces` holds the nearest face.
+    pub(crate) fn nearest_among(
+        &self,
+        p: &Vec3,
+        faces: impl Iterator<Item = u32>,
+    ) -> Option<SurfaceQuery> {
+        self.answer_within(p, faces, f64::INFINITY)
     }
 
     /// The exact answer at `p` among all faces, ignoring the grid (for tests and benchmarks;
@@ -322,6 +385,16 @@ impl DistanceGrid {
 
     /// Nearest among `faces` (any order), as a query answer; `None` beyond the band.
     fn answer(&self, p: &Vec3, faces: impl Iterator<Item = u32>) -> Option<SurfaceQuery> {
+        self.answer_within(p, faces, self.params.band)
+    }
+
+    /// Nearest among `faces`, `None` beyond `limit`.
+    fn answer_within(
+        &self,
+        p: &Vec3,
+        faces: impl Iterator<Item = u32>,
+        limit: f64,
+    ) -> Option<SurfaceQuery> {
         let mut best: (f64, u32, Vec3, TriangleFeature) = (
             f64::INFINITY,
             u32::MAX,
@@ -346,7 +419,7 @@ impl DistanceGrid {
             return None;
         }
         let distance = d2.sqrt();
-        if distance > self.params.band {
+        if distance > limit {
             return None;
         }
         let normal = match feature {

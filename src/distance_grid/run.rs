@@ -20,8 +20,10 @@ pub struct BuildConfig {
     pub output: PathBuf,
     pub obj: ObjOptions,
     pub params: GridParams,
-    /// Where the parameters came from, for the first line printed.
-    pub support_radius: f64,
+    /// The scene's support radius: a volume map is built for it (and it gave the defaults).
+    pub support_radius: Option<f64>,
+    /// The side the volume map is for (`None`: both).
+    pub fluid_side: Option<crate::collision::FluidSide>,
     pub cell_size_given: bool,
     pub band_given: bool,
     pub max_memory: u64,
@@ -37,14 +39,21 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
             eprintln!("{line}");
         }
     };
-    let origin = |given: bool, default: &'static str| if given { "given" } else { default };
+    let origin = |given: bool, default: &'static str| match (given, config.support_radius) {
+        (true, _) => "given",
+        (false, Some(_)) => default,
+        (false, None) => "default without --support-radius",
+    };
+    let map = match config.support_radius {
+        Some(h) => format!(", volume map for support radius h = {h} m"),
+        None => String::new(),
+    };
     say(format!(
-        "preprocess: band {} m ({}), cell size {} m ({}), support radius h = {} m",
+        "preprocess: band {} m ({}), cell size {} m ({}){map}",
         config.params.band,
         origin(config.band_given, "default: h"),
         config.params.cell_size,
         origin(config.cell_size_given, "default: h/2"),
-        config.support_radius
     ));
     // Fail before the expensive part if the output cannot be written there.
     if !is_stdio(&config.output) {
@@ -69,8 +78,30 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
         max_memory: config.max_memory,
         progress: Some(&report),
     };
-    let (grid, _stats) = DistanceGrid::build(loaded.mesh, &config.params, &options)
+    let (mut grid, _stats) = DistanceGrid::build(loaded.mesh, &config.params, &options)
         .with_context(|| format!("building the grid of {}", config.mesh.display()))?;
+    let mut map_summary = String::new();
+    if let Some(h) = config.support_radius {
+        progress.set_message("building volume map");
+        progress.set_position(0);
+        let map_started = std::time::Instant::now();
+        let stats = grid
+            .build_volume_map(
+                h,
+                config.fluid_side,
+                &crate::volume_map::build::pseudonormal_winding,
+                Some(&report),
+            )
+            .with_context(|| format!("building the volume map of {}", config.mesh.display()))?;
+        map_summary = format!(
+            ", volume map {} cells ({} exact, {} linear, {} quadratic residuals) in {:.2} s",
+            stats.cells,
+            stats.cells - stats.linear_cells - stats.quadratic_cells,
+            stats.linear_cells,
+            stats.quadratic_cells,
+            map_started.elapsed().as_secs_f64()
+        );
+    }
     progress.set_message("writing");
     grid.save(&config.output)?;
     let cells = grid.cell_stats();
@@ -78,7 +109,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
         .map(|m| m.len())
         .unwrap_or(0);
     progress.finish(format!(
-        "preprocess: {} -> {}: {faces} faces ({} degenerate skipped), {} cells stored in {} bricks, candidates per cell mean {:.2} max {}, file {}, memory {}, {:.2} s",
+        "preprocess: {} -> {}: {faces} faces ({} degenerate skipped), {} cells stored in {} bricks, candidates per cell mean {:.2} max {}{map_summary}, file {}, memory {}, {:.2} s",
         config.mesh.display(),
         config.output.display(),
         loaded.degenerate_skipped,

@@ -41,7 +41,7 @@ use crate::collision::FluidSide;
 use crate::eos::EquationOfState;
 use crate::geometry::Vec3;
 use crate::mesh::UpAxis;
-use crate::solver::{NeighbourMethod, SurfaceTension, TimeStepping};
+use crate::solver::{DensityModel, NeighbourMethod, SurfaceTension, TimeStepping};
 
 pub use error::SceneError;
 
@@ -118,6 +118,25 @@ pub struct Physics {
     pub equation_of_state: EquationOfState,
     /// Eqs 16-17; `None` (the default) costs nothing.
     pub surface_tension: Option<SurfaceTension>,
+    /// Summation (Eq 4, the paper's) or the continuity equation.
+    pub density: DensityModel,
+    /// δ of the density diffusion (continuity only; 0 off).
+    pub density_diffusion: f64,
+    pub gradient_correction: GradientCorrection,
+}
+
+/// Whether the pressure gradient sums are corrected for the kernel's lattice moment.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GradientCorrection {
+    /// Eq 14 as the solver writes it.
+    None,
+    /// Divided by the spiky gradient's moment on the initial lattice
+    /// ([`crate::solver::lattice_gradient_scale`]): exact for a linear pressure on the lattice.
+    Lattice,
+    /// Per particle, by the inverse of its neighbours' (and the walls') gradient moment (Bonet &
+    /// Lok 1999): exact for a linear pressure whatever the arrangement.
+    Kernel,
 }
 
 /// The static obstacle mesh and its nearest-face grid (METHOD.md section 3).
@@ -143,6 +162,9 @@ pub enum CollisionMethod {
     Distance,
     /// Section 4.1: segment-mesh intersection and reflection (Eq 19).
     Intersection,
+    /// Walls that are part of the SPH sums, from the grid's boundary volume map
+    /// (`walls::bender2019`), with the distance method's projections as the leak guard.
+    VolumeMap,
 }
 
 /// Collision constants (Eqs 19-20).
@@ -156,6 +178,8 @@ pub struct Collision {
     pub push_out: f64,
     /// d, m: the distance method acts closer than this.
     pub distance: f64,
+    /// β in [0, 1] of the volume-map walls: 1 no-slip, 0 free slip.
+    pub friction: f64,
 }
 
 /// A column of the Parquet frames (`docs/frames.md`).

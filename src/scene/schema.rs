@@ -15,10 +15,11 @@
 use serde::Deserialize;
 use std::path::PathBuf;
 
-use super::{CollisionMethod, Column};
+use super::{CollisionMethod, Column, GradientCorrection};
 use crate::collision::FluidSide;
 use crate::mesh::UpAxis;
 use crate::neighbours::NeighbourMethod;
+use crate::solver::DensityModel;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -66,6 +67,9 @@ pub(crate) struct PhysicsFile {
     #[serde(default)]
     pub equation_of_state: EquationOfStateFile,
     pub surface_tension: Option<SurfaceTensionFile>,
+    pub density: Option<DensityModel>,
+    pub density_diffusion: Option<f64>,
+    pub gradient_correction: Option<GradientCorrection>,
 }
 
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -129,6 +133,7 @@ pub(crate) struct CollisionFile {
     pub restitution: Option<f64>,
     pub push_out: Option<f64>,
     pub distance: Option<f64>,
+    pub friction: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -26,18 +26,24 @@ use super::schema::{
     TimeSteppingFile, TimeSteppingKind,
 };
 use super::{
-    frame_count, lattice, Aabb, Collision, CollisionMethod, Column, Model, Output, Physics, Scene,
-    SceneError, MAX_FRAMES,
+    frame_count, lattice, Aabb, Collision, CollisionMethod, Column, GradientCorrection, Model,
+    Output, Physics, Scene, SceneError, MAX_FRAMES,
 };
 use crate::eos::EquationOfState;
 use crate::mesh::UpAxis;
-use crate::solver::{particle_mass_for_spacing, NeighbourMethod, SurfaceTension, TimeStepping};
+use crate::solver::{
+    particle_mass_for_spacing, DensityModel, NeighbourMethod, SurfaceTension, TimeStepping,
+};
 
 /// Water at 20 °C.
 const WATER_DENSITY: f64 = 1000.0;
 const WATER_VISCOSITY: f64 = 1.0e-3;
 const WATER_SURFACE_TENSION: f64 = 0.0728;
 const STANDARD_GRAVITY: f64 = 9.81;
+/// δ of the density diffusion with the continuity equation: DualSPHysics' default (Fourtakas
+/// et al. 2019 use 0.1); measured on a 0.4 m column at rest (h = 2 s, 10 particles across): the
+/// layer-mean pressure within 1 % of ρ g (H − z) with 0.1, within 2.2 % with 0.
+const DEFAULT_DENSITY_DIFFUSION: f64 = 0.1;
 
 /// The largest support radius, in particle spacings: a particle then has about
 /// 4/3 π 20³ ≈ 33 500 neighbours, far beyond any useful SPH resolution (2 to 4 spacings are
@@ -91,7 +97,9 @@ fn choices(key: &str) -> Option<&'static str> {
         "time_stepping.method" => "`fixed`, `adaptive`",
         "model.up_axis" => "`y`, `z`",
         "model.fluid_side" => "`outside`, `inside`",
-        "collision.method" => "`distance`, `intersection`",
+        "collision.method" => "`distance`, `intersection`, `volume-map`",
+        "physics.density" => "`summation`, `continuity`",
+        "physics.gradient_correction" => "`none`, `lattice`, `kernel`",
         "neighbour_search.method" => "`cell-index`, `hash`, `grid`, `all-pairs`",
         _ if key.starts_with("output.columns") => {
             "`frame`, `time`, `id`, `x`, `y`, `z`, `vx`, `vy`, `vz`, `density`, `pressure`"
@@ -237,7 +245,12 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
         fluid.push(block);
     }
 
-    let physics = resolve_physics(&raw.physics, check, spacing, &fluid)?;
+    // The wall model decides the physics defaults (see `resolve_physics`).
+    let method = raw
+        .model
+        .as_ref()
+        .map(|_| raw.collision.method.unwrap_or(CollisionMethod::Distance));
+    let physics = resolve_physics(&raw.physics, check, spacing, &fluid, method)?;
     let frame_interval = 1.0 / fps;
     let time_stepping = resolve_time_stepping(&raw.time_stepping, check, frame_interval)?;
 
@@ -253,6 +266,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
                 || c.restitution.is_some()
                 || c.push_out.is_some()
                 || c.distance.is_some()
+                || c.friction.is_some()
             {
                 return Err(check.fail(
                     "collision",
@@ -311,6 +325,7 @@ fn resolve_physics(
     check: &Checker<'_>,
     spacing: f64,
     fluid: &[Aabb],
+    method: Option<CollisionMethod>,
 ) -> Result<Physics> {
     let rest_density = match raw.rest_density {
         Some(value) => check.positive("physics.rest_density", value, "kg/m³")?,
@@ -377,6 +392,40 @@ fn resolve_physics(
             },
         }),
     };
+    // The volume-map walls need the continuity equation: with the summation density the walls'
+    // continuous volume is added to the fluid's discrete sum, and at h = 2 s the two disagree by
+    // 2.6 % of ρ0 for a lattice layer half a spacing from a wall (the Tait pressure of that is
+    // about three times ρ g H of a 0.4 m column: measured, the column splashes up 0.2 m).
+    let volume_map = method == Some(CollisionMethod::VolumeMap);
+    let density = raw.density.unwrap_or(if volume_map {
+        DensityModel::Continuity
+    } else {
+        DensityModel::Summation
+    });
+    if volume_map && density == DensityModel::Summation {
+        return Err(check.fail(
+            "physics.density",
+            "collision.method = \"volume-map\" needs density = \"continuity\": the summation density adds the walls' continuous volume to the fluid's discrete sums, which disagree by 2.6 % of the rest density at a wall (remove the key or set it to \"continuity\")",
+        ));
+    }
+    let density_diffusion = match (raw.density_diffusion, density) {
+        (Some(value), DensityModel::Continuity) => {
+            check.non_negative("physics.density_diffusion", value, "delta")?
+        }
+        (Some(_), DensityModel::Summation) => {
+            return Err(check.fail(
+                "physics.density_diffusion",
+                "only used with density = \"continuity\" (the summation density has no equation to diffuse)",
+            ))
+        }
+        (None, DensityModel::Continuity) => DEFAULT_DENSITY_DIFFUSION,
+        (None, DensityModel::Summation) => 0.0,
+    };
+    let gradient_correction = raw.gradient_correction.unwrap_or(if volume_map {
+        GradientCorrection::Lattice
+    } else {
+        GradientCorrection::None
+    });
     Ok(Physics {
         rest_density,
         particle_mass: particle_mass_for_spacing(rest_density, spacing, support_radius),
@@ -386,6 +435,9 @@ fn resolve_physics(
         gravity,
         equation_of_state,
         surface_tension,
+        density,
+        density_diffusion,
+        gradient_correction,
     })
 }
 
@@ -518,8 +570,21 @@ fn resolve_collision(
         None => physics.support_radius,
     };
     let g = magnitude(physics.gravity);
+    let method = c.method.unwrap_or(CollisionMethod::Distance);
+    let friction =
+        match c.friction {
+            Some(value) if method == CollisionMethod::VolumeMap => {
+                check.within("collision.friction", value, 0.0, 1.0, false)?
+            }
+            Some(_) => return Err(check.fail(
+                "collision.friction",
+                "only used by method = \"volume-map\" (the paper's methods have the restitution)",
+            )),
+            None => crate::walls::bender2019::DEFAULT_FRICTION,
+        };
     Ok(Collision {
-        method: c.method.unwrap_or(CollisionMethod::Distance),
+        method,
+        friction,
         restitution: match c.restitution {
             Some(value) => check.within("collision.restitution", value, 0.0, 1.0, false)?,
             None => 0.45,

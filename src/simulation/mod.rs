@@ -212,7 +212,9 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
                 });
             }
         }
-        let particles = Particles::at_rest(positions, scene.physics.rest_density);
+        let densities = setup::initial_densities(scene, &positions);
+        let mut particles = Particles::at_rest(positions, scene.physics.rest_density);
+        particles.density = densities;
         let clock = Clock {
             frame: 0,
             time: 0.0,
@@ -226,7 +228,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     // Before the writer touches the output directory: the last check that can refuse the run
     // (the cell-index keys' bit budget for this many particles in this domain).
     let first = solver
-        .initialise(&mut particles)
+        .initialise_with(&mut particles, collider.walls())
         .map_err(SimulationError::Solver)?;
     let mut writer = if options.resume {
         FrameWriter::resume(&options.output, scene, clock.frame + 1)?

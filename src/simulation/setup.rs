@@ -15,8 +15,9 @@ use crate::collision::{
 use crate::distance_grid::DistanceGrid;
 use crate::geometry::Vec3;
 use crate::mesh::{load_obj, ObjOptions};
-use crate::scene::{self, CollisionMethod, Scene};
-use crate::solver::FluidParameters;
+use crate::scene::{self, CollisionMethod, GradientCorrection, Scene};
+use crate::solver::{lattice_gradient_scale, DensityModel, FluidParameters};
+use crate::walls::bender2019::VolumeMapWalls;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -33,7 +34,62 @@ pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
         surface_tension: physics.surface_tension,
         equation_of_state: physics.equation_of_state,
         gravity: scene.gravity(),
+        pressure_gradient_scale: match physics.gradient_correction {
+            GradientCorrection::None => 1.0,
+            GradientCorrection::Lattice | GradientCorrection::Kernel => {
+                lattice_gradient_scale(scene.particle_spacing, physics.support_radius)
+            }
+        },
+        kernel_correction: physics.gradient_correction == GradientCorrection::Kernel,
+        density_model: physics.density,
+        density_diffusion: physics.density_diffusion,
     }
+}
+
+/// The initial densities: the rest density (summation recomputes it anyway), or with the
+/// continuity equation the hydrostatic density `ρ(p)`, `p = ρ0 |g| (top − height)`, of each
+/// particle's fluid block (the first block holding it), heights along `−g`: a column released
+/// at rest starts in balance instead of falling until its compression carries it.
+pub fn initial_densities(scene: &Scene, positions: &[Vec3]) -> Vec<f64> {
+    let physics = &scene.physics;
+    let rho0 = physics.rest_density;
+    let g = scene.gravity();
+    let magnitude = g.norm();
+    if physics.density != DensityModel::Continuity || magnitude == 0.0 {
+        return vec![rho0; positions.len()];
+    }
+    let up = -g / magnitude;
+    let tops: Vec<f64> = scene
+        .fluid
+        .iter()
+        .map(|b| {
+            // The highest corner of the block along `up`.
+            (0..8)
+                .map(|c| {
+                    let corner = Vec3::from(std::array::from_fn(|k| {
+                        if c >> k & 1 == 1 {
+                            b.max[k]
+                        } else {
+                            b.min[k]
+                        }
+                    }));
+                    up.dot(&corner)
+                })
+                .fold(f64::MIN, f64::max)
+        })
+        .collect();
+    positions
+        .par_iter()
+        .map(|x| {
+            let top = scene
+                .fluid
+                .iter()
+                .position(|b| b.contains(x))
+                .map_or(up.dot(x), |k| tops[k]);
+            let pressure = rho0 * magnitude * (top - up.dot(x)).max(0.0);
+            physics.equation_of_state.density(pressure, rho0)
+        })
+        .collect()
 }
 
 /// The scene's obstacle, loaded and checked: the grid answers distance queries (initial-state
@@ -88,6 +144,9 @@ pub fn load_obstacle(
             ),
         });
     }
+    if collision.method == CollisionMethod::VolumeMap {
+        check_volume_map(&grid, scene, &rebuild, &grid_path)?;
+    }
     if collision.method == CollisionMethod::Distance && grid.params().band < collision.distance {
         return Err(SimulationError::StaleGrid {
             path: grid_path,
@@ -106,6 +165,44 @@ pub fn load_obstacle(
         collision: *collision,
         grid_path,
     }))
+}
+
+/// Refuses a grid without a volume map for the scene's support radius and fluid side.
+fn check_volume_map(
+    grid: &DistanceGrid,
+    scene: &Scene,
+    rebuild: &str,
+    grid_path: &Path,
+) -> Result<(), SimulationError> {
+    let h = scene.physics.support_radius;
+    let side = scene.model.as_ref().map(|m| m.fluid_side);
+    let side_name = match side {
+        Some(FluidSide::Inside) => "inside",
+        _ => "outside",
+    };
+    let fix = format!(
+        "{rebuild} --support-radius {h} --fluid-side {side_name} (collision.method = \"volume-map\" reads it)"
+    );
+    let stale = |message: String| SimulationError::StaleGrid {
+        path: grid_path.to_path_buf(),
+        message,
+    };
+    let Some(map) = grid.volume_map() else {
+        return Err(stale(format!("it has no volume map: {fix}")));
+    };
+    // The fields depend on h continuously: a map for h written with fewer digits is the same map.
+    if (map.support_radius() - h).abs() > 1e-9 * h {
+        return Err(stale(format!(
+            "its volume map is for support radius {} m, the scene's is {h} m: {fix}",
+            map.support_radius()
+        )));
+    }
+    if map.fluid_side().is_some() && map.fluid_side() != side {
+        return Err(stale(format!(
+            "its volume map is for the fluid on the other side of the model: {fix}"
+        )));
+    }
+    Ok(())
 }
 
 /// The collider the scene asks for (no model: none).
@@ -128,6 +225,23 @@ pub fn collider<'a>(
             Box::new(
                 DistanceCollider::new(&obstacle.grid, obstacle.side, config)
                     .map_err(SimulationError::Collision)?,
+            )
+        }
+        CollisionMethod::VolumeMap => {
+            let map = obstacle
+                .grid
+                .volume_map()
+                .expect("load_obstacle checked the volume map");
+            Box::new(
+                VolumeMapWalls::new(
+                    &obstacle.grid,
+                    map,
+                    obstacle.side,
+                    collision.friction,
+                    &[],
+                    1,
+                )
+                .map_err(SimulationError::Collision)?,
             )
         }
         CollisionMethod::Intersection => {

@@ -35,8 +35,8 @@ mod parameters;
 mod timestep;
 
 pub use parameters::{
-    particle_mass_for_spacing, FluidParameters, SurfaceTension, TimeStepping,
-    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL, DEFAULT_FORCE_FACTOR,
+    lattice_gradient_scale, particle_mass_for_spacing, DensityModel, FluidParameters,
+    SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL, DEFAULT_FORCE_FACTOR,
 };
 
 use crate::cli::{Classify, ExitKind};
@@ -46,6 +46,7 @@ use crate::kernels::Kernels;
 pub use crate::neighbours::NeighbourMethod;
 use crate::neighbours::{NeighbourError, NeighbourSearch, CHUNK};
 use crate::particles::{Particles, PermuteScratch};
+use crate::walls::{WallModel, WallSamples};
 use rayon::prelude::*;
 
 /// Why a solver cannot be set up.
@@ -120,6 +121,13 @@ pub struct Solver {
     permute_scratch: PermuteScratch,
     energy_chunks: Vec<f64>,
     quotients: muller2003::Quotients,
+    walls: WallSamples,
+    /// The kernel gradient corrections of the last force pass (when on).
+    corrections: Vec<muller2003::Matrix3>,
+    /// Scratch: `dρ/dt` of every particle (continuity equation), kg/(m³ s).
+    density_rate: Vec<f64>,
+    /// The force of the fluid on each object of the model at the last force pass, N.
+    loads: Vec<Vec3>,
     last: StepStats,
 }
 
@@ -147,6 +155,10 @@ impl Solver {
             permute_scratch: PermuteScratch::default(),
             energy_chunks: Vec::new(),
             quotients: muller2003::Quotients::default(),
+            walls: WallSamples::default(),
+            corrections: Vec::new(),
+            density_rate: Vec::new(),
+            loads: Vec::new(),
             last: StepStats::default(),
         })
     }
@@ -163,12 +175,33 @@ impl Solver {
     /// (the cell-index key budget), and computes density, pressure and accelerations: the
     /// state [`step`](Self::step) starts from. Call again after adding particles.
     pub fn initialise(&mut self, particles: &mut Particles) -> Result<StepStats, SolverError> {
+        self.initialise_with(particles, None)
+    }
+
+    /// [`initialise`](Self::initialise) with the walls of a wall model in the sums (the one the
+    /// steps will use: `collider.walls()`).
+    pub fn initialise_with(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+    ) -> Result<StepStats, SolverError> {
         let (removed, non_finite) = self.remove_outside(particles);
         self.search.reserve(particles.len())?;
-        self.update(particles)?;
+        self.update(particles, walls)?;
         self.last.removed = removed;
         self.last.non_finite = non_finite;
         Ok(self.last)
+    }
+
+    /// The force of the fluid on each object of the model at the last step, N (empty without a
+    /// wall model in the sums).
+    pub fn wall_loads(&self) -> &[Vec3] {
+        &self.loads
+    }
+
+    /// The particles within reach of a wall at the last step, and the walls' fields there.
+    pub fn wall_samples(&self) -> &WallSamples {
+        &self.walls
     }
 
     /// The accelerations of the last step, m/s², in the particles' current order.
@@ -215,9 +248,10 @@ impl Solver {
         dt: f64,
         collider: &dyn Collider,
     ) -> StepStats {
+        let walls = collider.walls();
         if self.acceleration.len() != particles.len() {
             // Particles were added or removed by the caller: start from a consistent state.
-            if let Err(error) = self.update(particles) {
+            if let Err(error) = self.update(particles, walls) {
                 panic!(
                     "{}: call Solver::initialise after adding particles",
                     crate::cli::chain(&error)
@@ -225,7 +259,16 @@ impl Solver {
             }
         }
         let half = 0.5 * dt;
+        let continuity = self.params.density_model == DensityModel::Continuity;
         kick(&mut particles.velocity, &self.acceleration, half);
+        if continuity {
+            // The density drifts with the mid-step velocities, like the positions (on the
+            // neighbour lists of the last force pass, still valid for these positions): with
+            // the velocity kicked from it afterwards, the pair is velocity Verlet, stable for
+            // the acoustic modes (kicking both at once is not: a column at rest without
+            // density diffusion blew up within 0.13 s that way).
+            self.drift_density(particles, walls, dt);
+        }
         self.old_positions.clear();
         self.old_positions.extend_from_slice(&particles.position);
         particles
@@ -240,7 +283,7 @@ impl Solver {
             dt,
         );
         let (removed, non_finite) = self.remove_outside(particles);
-        if let Err(error) = self.update_forces(particles) {
+        if let Err(error) = self.update_forces(particles, walls) {
             panic!(
                 "{}: call Solver::initialise after adding particles",
                 crate::cli::chain(&error)
@@ -255,27 +298,91 @@ impl Solver {
     }
 
     /// Neighbours, density, pressure, accelerations and the statistics.
-    fn update(&mut self, particles: &mut Particles) -> Result<(), SolverError> {
-        self.update_forces(particles)?;
+    fn update(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+    ) -> Result<(), SolverError> {
+        self.update_forces(particles, walls)?;
         self.measure(particles);
         Ok(())
     }
 
-    fn update_forces(&mut self, particles: &mut Particles) -> Result<(), SolverError> {
+    /// `ρ += dρ/dt · dt` with the current velocities, on the lists of the last force pass.
+    fn drift_density(&mut self, particles: &mut Particles, walls: Option<&dyn WallModel>, dt: f64) {
+        self.density_rate.resize(particles.len(), 0.0);
+        muller2003::density_rates(
+            &self.params,
+            &self.kernels,
+            self.search.lists(),
+            &particles.position,
+            &particles.velocity,
+            &particles.density,
+            &mut self.density_rate,
+        );
+        if walls.is_some() {
+            crate::walls::add_density_rates(
+                &self.walls,
+                self.params.rest_density,
+                &particles.velocity,
+                &mut self.density_rate,
+            );
+        }
+        kick_scalar(&mut particles.density, &self.density_rate, dt);
+        // Liquid under tension has no pressure here (the equation of state clamps it), so a
+        // density below the rest density only stores a deficit that would delay the pressure
+        // of a splash landing back on water or on a wall; measured, such particles drifted to
+        // 0 kg/m³ and blew a dam break up within 1.3 s. The floor keeps them at ρ0.
+        let floor = self.params.rest_density;
+        particles
+            .density
+            .par_iter_mut()
+            .for_each(|rho| *rho = rho.max(floor));
+    }
+
+    /// Neighbours, density (summation) or pressure from the density (continuity), the walls'
+    /// samples and terms, and the force pass.
+    fn update_forces(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+    ) -> Result<(), SolverError> {
         let lists = self.search.build(&particles.position)?;
         self.last.neighbour_pairs = lists.pair_count();
         if let Some(order) = self.search.order() {
             particles.permute(order, &mut self.permute_scratch);
         }
         let lists = self.search.lists();
-        muller2003::density_and_pressure(
-            &self.params,
-            &self.kernels,
-            lists,
-            &particles.position,
-            &mut particles.density,
-            &mut particles.pressure,
-        );
+        let continuity = self.params.density_model == DensityModel::Continuity;
+        if continuity {
+            self.pressure_from_density(particles);
+            match walls {
+                Some(walls) => walls.sample(&particles.position, &mut self.walls),
+                None => self.walls.clear(),
+            }
+        } else {
+            muller2003::density_and_pressure(
+                &self.params,
+                &self.kernels,
+                lists,
+                &particles.position,
+                &mut particles.density,
+                &mut particles.pressure,
+            );
+            match walls {
+                Some(walls) => {
+                    walls.sample(&particles.position, &mut self.walls);
+                    crate::walls::add_density(
+                        &self.walls,
+                        self.params.rest_density,
+                        &self.params.equation_of_state,
+                        &mut particles.density,
+                        &mut particles.pressure,
+                    );
+                }
+                None => self.walls.clear(),
+            }
+        }
         self.acceleration.resize(particles.len(), Vec3::zeros());
         self.quotients
             .update(&particles.density, &particles.pressure);
@@ -285,9 +392,63 @@ impl Solver {
             velocities: &particles.velocity,
             pressure: &particles.pressure,
             quotients: &self.quotients,
+            correction: None,
+        };
+        if self.params.kernel_correction {
+            muller2003::gradient_corrections(
+                &self.params,
+                &self.kernels,
+                &state,
+                (&self.walls.particle, &self.walls.fields),
+                self.params.pressure_gradient_scale,
+                &mut self.corrections,
+            );
+        }
+        let state = muller2003::State {
+            correction: self
+                .params
+                .kernel_correction
+                .then_some(&self.corrections[..]),
+            ..state
         };
         muller2003::accelerations(&self.params, &self.kernels, &state, &mut self.acceleration);
+        match walls {
+            Some(walls) => {
+                let fluid = crate::walls::FluidState {
+                    correction: self
+                        .params
+                        .kernel_correction
+                        .then_some(&self.corrections[..]),
+                    rest_density: self.params.rest_density,
+                    particle_mass: self.params.particle_mass,
+                    viscosity: self.params.viscosity,
+                    gravity: self.params.gravity,
+                    density: &particles.density,
+                    pressure: &particles.pressure,
+                    velocity: &particles.velocity,
+                };
+                crate::walls::add_forces(
+                    &mut self.walls,
+                    walls.friction(),
+                    &fluid,
+                    &mut self.acceleration,
+                    &mut self.loads,
+                    walls.object_count(),
+                );
+            }
+            None => self.loads.clear(),
+        }
         Ok(())
+    }
+
+    /// The equation of state on every particle's density.
+    fn pressure_from_density(&self, particles: &mut Particles) {
+        let (eos, rho0) = (self.params.equation_of_state, self.params.rest_density);
+        particles
+            .pressure
+            .par_iter_mut()
+            .zip(particles.density.par_iter())
+            .for_each(|(p, &rho)| *p = eos.pressure(rho, rho0));
     }
 
     /// Maxima (exact in any order) and the kinetic energy (fixed chunks, summed in order).
@@ -351,6 +512,15 @@ impl Solver {
             .count();
         particles.retain(&self.keep);
         (removed, non_finite)
+    }
+}
+
+fn kick_scalar(values: &mut [f64], rates: &[f64], dt: f64) {
+    if dt != 0.0 {
+        values
+            .par_iter_mut()
+            .zip(rates.par_iter())
+            .for_each(|(v, r)| *v += r * dt);
     }
 }
 

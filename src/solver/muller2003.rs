@@ -100,6 +100,8 @@ struct ForceTerms<'a> {
     tension_coefficient: f64,
     tension_threshold: f64,
     gravity: Vec3,
+    /// The solver's pressure-gradient scale times the mass, kg.
+    scaled_mass: f64,
 }
 
 /// What the force pass reads.
@@ -109,6 +111,63 @@ pub(crate) struct State<'a> {
     pub velocities: &'a [Vec3],
     pub pressure: &'a [f64],
     pub quotients: &'a Quotients,
+    /// Per particle, the kernel gradient correction `L_i` that replaces the scalar scale.
+    pub correction: Option<&'a [Matrix3]>,
+}
+
+/// A 3 × 3 matrix.
+pub(crate) type Matrix3 = nalgebra::Matrix3<f64>;
+
+/// The kernel gradient correction (Bonet & Lok 1999) of every particle into `out`:
+/// `L_i = (Σ_j (m/ρ_j) |∇W_ij| / r_ij x_ij ⊗ x_ij + M_w,i)⁻¹`, the inverse of the spiky
+/// gradient's first moment over the fluid neighbours plus the walls' moment `M_w` (0 away from
+/// walls), so that the corrected gradient of a linear field is exact whatever the particles'
+/// arrangement. Where the moment is nearly singular (fewer than a third of the lattice's
+/// neighbours in some direction: a lone particle, a thin jet), `fallback · I`.
+pub(crate) fn gradient_corrections(
+    params: &FluidParameters,
+    kernels: &Kernels,
+    state: &State,
+    walls: (&[u32], &[crate::volume_map::WallFields]),
+    fallback: f64,
+    out: &mut Vec<Matrix3>,
+) {
+    let m = params.particle_mass;
+    let inverse_density = &state.quotients.inverse_density;
+    state
+        .positions
+        .par_iter()
+        .enumerate()
+        .map(|(i, x_i)| {
+            let mut moment = Matrix3::zeros();
+            for &j in state.lists.neighbours(i) {
+                let j = j as usize;
+                let x_ij = x_i - state.positions[j];
+                let r_sq = x_ij.norm_squared();
+                if r_sq == 0.0 {
+                    continue;
+                }
+                let weight = -kernels.spiky_gradient_factor(r_sq.sqrt()) * m * inverse_density[j];
+                moment += x_ij * x_ij.transpose() * weight;
+            }
+            moment
+        })
+        .collect_into_vec(out);
+    for (&i, fields) in walls.0.iter().zip(walls.1) {
+        let w = &fields.moment;
+        out[i as usize] += Matrix3::new(w[0], w[3], w[4], w[3], w[1], w[5], w[4], w[5], w[2]);
+    }
+    // The lattice's moment is 1 / fallback on each axis: a third of it, cubed.
+    let floor = (1.0 / (3.0 * fallback)).powi(3);
+    out.par_iter_mut().for_each(|moment| {
+        *moment = if moment.determinant() > floor {
+            moment
+                .try_inverse()
+                .unwrap_or(Matrix3::identity() * fallback)
+        } else {
+            Matrix3::identity() * fallback
+        }
+    });
 }
 
 /// Eq 10 into `acceleration`.
@@ -128,6 +187,7 @@ pub(crate) fn accelerations(
         tension_coefficient: params.surface_tension.map_or(0.0, |t| t.coefficient),
         tension_threshold: params.surface_tension.map_or(0.0, |t| t.threshold),
         gravity: params.gravity,
+        scaled_mass: params.particle_mass * params.pressure_gradient_scale,
     };
     // Monomorphised variants: a feature that is off costs nothing in the pair loop.
     let row: fn(&ForceTerms, &State, usize) -> Vec3 = match (
@@ -143,6 +203,54 @@ pub(crate) fn accelerations(
         .par_iter_mut()
         .enumerate()
         .for_each(|(i, a)| *a = row(&terms, state, i));
+}
+
+/// The continuity equation with density diffusion (see [`FluidParameters::density_diffusion`])
+/// into `rates`, kg/(m³ s): `dρ_i/dt = s Σ_j m (v_i − v_j)·∇W_ij + 2δhc Σ_j (m/ρ_j)
+/// (ρ_j − ρ_i − ρ^H_ji) |∇W_ij| / r_ij`, spiky gradient, `s` the pressure-gradient scale,
+/// `ρ^H_ji = ρ_i g·(x_j − x_i) / (dp/dρ)_i` the hydrostatic density difference.
+pub(crate) fn density_rates(
+    params: &FluidParameters,
+    kernels: &Kernels,
+    lists: &NeighbourLists,
+    positions: &[Vec3],
+    velocities: &[Vec3],
+    density: &[f64],
+    rates: &mut [f64],
+) {
+    let h = params.support_radius;
+    let c = params.equation_of_state.speed_of_sound();
+    let scaled_mass = params.particle_mass * params.pressure_gradient_scale;
+    let diffusion = 2.0 * params.density_diffusion * h * c * params.particle_mass;
+    let (eos, rho0) = (params.equation_of_state, params.rest_density);
+    let row = |i: usize| {
+        let (x_i, v_i, rho_i) = (positions[i], velocities[i], density[i]);
+        // ρ^H_ji = −(ρ_i g / c_i²)·x_ij: the hydrostatic part of a density difference, with the
+        // particle's own density and local dp/dρ (with c at ρ0 instead, the Tait column at rest
+        // settled 3 % steep at mid-depth: 6 (ρ − ρ0)/ρ0 of its pressure derivative).
+        let hydrostatic = params.gravity * (rho_i / eos.pressure_derivative(rho_i, rho0));
+        let mut divergence = 0.0;
+        let mut smoothing = 0.0;
+        for &j in lists.neighbours(i) {
+            let j = j as usize;
+            let x_ij = x_i - positions[j];
+            let r_sq = x_ij.norm_squared();
+            if r_sq == 0.0 {
+                continue;
+            }
+            let factor = kernels.spiky_gradient_factor(r_sq.sqrt());
+            divergence += (v_i - velocities[j]).dot(&x_ij) * factor;
+            if diffusion > 0.0 {
+                let dynamic = density[j] - rho_i + hydrostatic.dot(&x_ij);
+                smoothing -= dynamic * factor / density[j];
+            }
+        }
+        divergence * scaled_mass + diffusion * smoothing
+    };
+    rates
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, rate)| *rate = row(i));
 }
 
 #[inline(always)]
@@ -197,8 +305,11 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
         viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
     }
     let m = t.mass;
-    let mut acceleration =
-        t.gravity - radial_sum * m + viscosity_sum * (t.viscosity * m * inverse_rho_i);
+    let gradient = match s.correction {
+        Some(correction) => correction[i] * radial_sum * m,
+        None => radial_sum * t.scaled_mass,
+    };
+    let mut acceleration = t.gravity - gradient + viscosity_sum * (t.viscosity * m * inverse_rho_i);
     if TENSION {
         normal *= m;
         curvature *= m;
@@ -254,6 +365,7 @@ mod tests {
             velocities: &velocities,
             pressure: &pressure,
             quotients: &quotients,
+            correction: None,
         };
         accelerations(&params, &kernels, &state, &mut acceleration);
         let centre = 7 + n * (7 + n * 7);

@@ -37,6 +37,21 @@ pub struct SurfaceTension {
     pub threshold: f64,
 }
 
+/// How the density is found (METHOD.md section 1).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityModel {
+    /// Eq 4, the paper's: `ρ_i = Σ_j m W_poly6`, every step from the positions.
+    #[default]
+    Summation,
+    /// The continuity equation `dρ_i/dt = Σ_j m (v_i − v_j)·∇W_ij` (plus the walls' term),
+    /// integrated with the velocities: the standard of engineering WCSPH (Monaghan 1994;
+    /// DualSPHysics). A fluid at rest keeps its density wherever it is, so a wall model's
+    /// continuous boundary integrals need not match the fluid's discrete sums, and a free
+    /// surface keeps the rest density.
+    Continuity,
+}
+
 /// The fluid as the solver sees it. Units: SI.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct FluidParameters {
@@ -56,6 +71,21 @@ pub struct FluidParameters {
     pub equation_of_state: EquationOfState,
     /// g, m/s² (the world is Z up: `(0, 0, −9.81)`).
     pub gravity: Vec3,
+    /// Factor on the pressure (and artificial-viscosity) gradient sums, dimensionless: 1 is
+    /// Eq 14 as the solver writes it; [`lattice_gradient_scale`] makes the sum exact for a
+    /// linear pressure field on the initial lattice.
+    pub pressure_gradient_scale: f64,
+    /// The kernel gradient correction per particle in place of the scalar scale (which stays the
+    /// fallback where a particle's neighbourhood is too sparse to invert).
+    pub kernel_correction: bool,
+    pub density_model: DensityModel,
+    /// δ of the density diffusion (Molteni & Colagrossi 2009, in the hydrostatically
+    /// consistent form of Fourtakas et al. 2019), dimensionless; 0 turns it off. Only with
+    /// [`DensityModel::Continuity`]: `dρ_i/dt += δ h c Σ_j (m/ρ_j) 2 (ρ_j − ρ_i − ρ^H_ji)
+    /// |∇W_ij| / r_ij`, with `ρ^H_ji = ρ_i g·(x_j − x_i) / (dp/dρ)_i` the hydrostatic
+    /// difference (Fourtakas et al. linearise at ρ0; at the particle's own density the Tait
+    /// column at rest keeps its gradient, measured below).
+    pub density_diffusion: f64,
 }
 
 /// The mass, kg, that gives a particle inside a cubic lattice of pitch `spacing` (m) exactly
@@ -93,6 +123,41 @@ pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64, support_radius
     rest_density / sum
 }
 
+/// The inverse of the spiky gradient's lattice moment `M = (m / ρ0) Σ_j (−W'(r_j)) z_j² / r_j`
+/// over the cubic lattice of pitch `spacing` around one site (the mass from
+/// [`particle_mass_for_spacing`]): the factor that makes `−Σ_j m (p_i + p_j)/(ρ_i ρ_j) ∇W` equal
+/// to `−∇p / ρ` for a linear pressure field on the lattice. The integral makes `M` 1; the
+/// lattice sum is 0.9563 at `h = 2 s` (0.9498 at 2.5 s, 0.9972 at 4 s): uncorrected, a
+/// hydrostatic column settles at `dp/dz = ρ g / M`, 4.6 % steep at `h = 2 s`. NaN unless both
+/// lengths are positive and finite.
+pub fn lattice_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
+    let (s, h) = (spacing, support_radius);
+    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+        return f64::NAN;
+    }
+    let kernels = crate::kernels::Kernels::new(h);
+    let reach = (h / s).floor() as i64;
+    // m / ρ0 = 1 / Σ W (the calibrated mass per unit rest density).
+    let mut density_sum = 0.0;
+    let mut moment = 0.0;
+    for k in -reach..=reach {
+        for j in -reach..=reach {
+            for i in -reach..=reach {
+                let r_sq = (i * i + j * j + k * k) as f64 * s * s;
+                if r_sq < kernels.support_radius_sq {
+                    density_sum += kernels.poly6(r_sq);
+                    if r_sq > 0.0 {
+                        let r = r_sq.sqrt();
+                        let z = k as f64 * s;
+                        moment -= kernels.spiky_gradient_factor(r) * z * z;
+                    }
+                }
+            }
+        }
+    }
+    density_sum / moment
+}
+
 impl FluidParameters {
     /// Water at 20 °C laid on a lattice of `spacing` m: ρ0 = 1000 kg/m³, `h = 2 s`, `m` by
     /// [`particle_mass_for_spacing`] (the lattice at rest density), μ = 1.0e-3 Pa·s, the
@@ -112,6 +177,10 @@ impl FluidParameters {
                 gamma: crate::eos::DEFAULT_TAIT_GAMMA,
             },
             gravity: Vec3::new(0.0, 0.0, -9.81),
+            pressure_gradient_scale: 1.0,
+            kernel_correction: false,
+            density_model: DensityModel::Summation,
+            density_diffusion: 0.0,
         }
     }
 
@@ -140,7 +209,17 @@ impl FluidParameters {
         positive("rest_density", self.rest_density, "kg/m³")?;
         positive("particle_mass", self.particle_mass, "kg")?;
         positive("support_radius", self.support_radius, "m")?;
+        positive(
+            "pressure_gradient_scale",
+            self.pressure_gradient_scale,
+            "(dimensionless)",
+        )?;
         non_negative("viscosity", self.viscosity, "Pa·s")?;
+        non_negative(
+            "density_diffusion",
+            self.density_diffusion,
+            "(dimensionless)",
+        )?;
         non_negative(
             "artificial_viscosity",
             self.artificial_viscosity,

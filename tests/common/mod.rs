@@ -138,3 +138,50 @@ pub fn run_command(mut command: Command, stdin: Option<&[u8]>) -> Run {
 pub fn same_bytes(a: &Path, b: &Path) -> bool {
     std::fs::read(a).unwrap() == std::fs::read(b).unwrap()
 }
+
+/// The rows of a reference CSV under `tests/data/reference/` (`#` lines and the header row
+/// skipped), each parsed to numbers.
+pub fn reference_rows(name: &str) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(data(&format!("reference/{name}"))).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.trim().parse().unwrap()).collect())
+        .collect()
+}
+
+/// Builds the grid `grid` of `mesh` (Z up) in the sandbox with a volume map for support radius
+/// `h` and the fluid inside (a tank), cells of `h / 2`.
+pub fn tank_grid_with_volume_map(sandbox: &Sandbox, mesh: &str, h: f64, grid: &str) {
+    let (h, cell) = (h.to_string(), (h / 2.0).to_string());
+    sandbox
+        .run(
+            env!("CARGO_BIN_EXE_preprocess"),
+            &[
+                mesh,
+                "-q",
+                "--up-axis",
+                "z",
+                "--support-radius",
+                &h,
+                "--cell-size",
+                &cell,
+                "--fluid-side",
+                "inside",
+                "-o",
+                grid,
+            ],
+            None,
+        )
+        .ok();
+}
+
+/// Every frame of a frames directory, in order.
+pub fn read_frames(dir: &Path) -> Vec<floodsph::frames::FrameData> {
+    use floodsph::frames::{frame_path, list_frames, read_frame};
+    list_frames(dir)
+        .unwrap()
+        .into_iter()
+        .map(|f| read_frame(frame_path(dir, f), Some(f)).unwrap())
+        .collect()
+}
