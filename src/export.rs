@@ -10,7 +10,7 @@
 use crate::atomic_file::{is_stdio, write_atomically};
 use crate::cli::{Classify, ExitKind};
 use crate::collada::{surface_from_model, write_collada, ColladaError, ColladaOptions};
-use crate::mesh::{load_obj, MeshError, ObjOptions};
+use crate::mesh::{load_mesh, MeshError, ObjOptions};
 use crate::ply::{self, PlyError};
 use crate::progress::Progress;
 use crate::surface_mesh::SurfaceMesh;
@@ -127,7 +127,7 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
     let started = std::time::Instant::now();
     let model = match &config.model {
         Some((path, options)) => {
-            let loaded = load_obj(path, options).map_err(|source| ExportError::Model {
+            let loaded = load_mesh(path, options).map_err(|source| ExportError::Model {
                 path: path.clone(),
                 source,
             })?;

@@ -8,7 +8,7 @@ use super::{format_bytes, BuildOptions, DistanceGrid, GridError, GridParams};
 use crate::atomic_file::is_stdio;
 use crate::cli::{CliError, Context};
 use crate::geometry::Vec3;
-use crate::mesh::{load_obj, ObjOptions};
+use crate::mesh::{load_mesh, ObjOptions};
 use crate::progress::Progress;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
@@ -60,7 +60,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
             )));
         }
     }
-    let loaded = load_obj(&config.mesh, &config.obj)?;
+    let loaded = load_mesh(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
     let progress = Progress::new(100, "%", config.quiet);
     progress.set_message("building grid");

@@ -8,12 +8,27 @@
 //! [`TriMesh::from_triangles`] is the one way in: it welds vertices at bit-identical positions
 //! (OBJ exporters duplicate a position per normal or texture coordinate; the pseudonormals of the
 //! grid need the shared edges), drops zero-area faces and rejects non-finite coordinates.
-//! Reading OBJ files is in [`obj`]. It does not repair meshes (holes, self-intersections).
+//! Reading files: [`load_mesh`] dispatches by extension to [`obj`], [`stl`] and [`gltf`]; every
+//! reader returns a [`LoadedMesh`] carrying, per face, its object and where the file stated it.
+//! Meshes are never changed on load; [`topology`] measures and repairs windings, [`report`]
+//! counts every defect, [`closure`] and [`winding`] decide inside and outside.
 
+pub mod closure;
 pub mod generate;
+pub mod gltf;
+pub mod intersect;
+pub mod load;
 pub mod obj;
+pub mod report;
+pub mod stl;
+pub mod topology;
+pub mod winding;
 
-pub use obj::{load_obj, LoadedMesh, ObjOptions, UpAxis};
+pub use load::{load_mesh, FaceSource, LoadedMesh, MeshFormat, SourceUnit, SUPPORTED_EXTENSIONS};
+pub use obj::{load_obj, ObjOptions, UpAxis};
+
+/// The options of every format ([`ObjOptions`] by its historical name).
+pub type MeshOptions = ObjOptions;
 
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::{Aabb, FaceId, Vec3};
@@ -50,8 +65,18 @@ pub enum MeshError {
     },
     #[error("{}: {what}", path.display())]
     Invalid { path: PathBuf, what: String },
-    #[error("{}: no triangles (expected an OBJ mesh with at least one face of non-zero area)", path.display())]
+    #[error("{}: no triangles (expected a mesh with at least one face of non-zero area)", path.display())]
     Empty { path: PathBuf },
+    /// A binary or structured file (STL, glTF): `at` names the byte offset, the facet, the
+    /// accessor or the primitive.
+    #[error("{}: {at}: {what}", path.display())]
+    At {
+        path: PathBuf,
+        at: String,
+        what: String,
+    },
+    #[error("{}: unsupported mesh format (expected a file ending in {})", path.display(), load::SUPPORTED_EXTENSIONS)]
+    UnsupportedFormat { path: PathBuf },
     /// For meshes built in memory (tests, generators): which vertex or triangle is wrong.
     #[error("{0}")]
     Build(String),
@@ -87,6 +112,16 @@ impl TriMesh {
         vertices: &[Vec3],
         triangles: &[[u32; 3]],
     ) -> Result<(TriMesh, CleanupStats), MeshError> {
+        Self::from_triangles_kept(vertices, triangles).map(|(mesh, stats, _)| (mesh, stats))
+    }
+
+    /// [`TriMesh::from_triangles`], also returning for each kept triangle its index in
+    /// `triangles` (increasing): the loaders carry per-face data (object, source line) through
+    /// the cleanup with it.
+    pub fn from_triangles_kept(
+        vertices: &[Vec3],
+        triangles: &[[u32; 3]],
+    ) -> Result<(TriMesh, CleanupStats, Vec<u32>), MeshError> {
         if let Some(i) = vertices
             .iter()
             .position(|v| !v.iter().all(|c| c.is_finite()))
@@ -111,6 +146,7 @@ impl TriMesh {
         }
         let mut renumber = vec![u32::MAX; vertices.len()];
         let mut mesh = TriMesh::default();
+        let mut kept = Vec::with_capacity(triangles.len());
         for (t, triangle) in triangles.iter().enumerate() {
             if let Some(&bad) = triangle.iter().find(|&&i| i as usize >= vertices.len()) {
                 return Err(MeshError::Build(format!(
@@ -140,8 +176,9 @@ impl TriMesh {
                 out[k] = renumber[old];
             }
             mesh.triangles.push(out);
+            kept.push(t as u32);
         }
-        Ok((mesh, stats))
+        Ok((mesh, stats, kept))
     }
 
     pub fn is_empty(&self) -> bool {

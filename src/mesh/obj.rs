@@ -1,13 +1,25 @@
-//! Reading a Wavefront OBJ file into a [`TriMesh`] in the Z-up world.
+//! Reading a Wavefront OBJ file into a [`LoadedMesh`] in the Z-up world.
 //!
 //! tobj parses (all objects and groups merged, polygons fan-triangulated, points and lines
 //! ignored, materials ignored: a missing `.mtl` is not an error). Y-up files (the OBJ
 //! convention, Blender's default export) are rotated into the Z-up world by
 //! (x, y, z)_obj → (x, −z, y), a proper rotation, so windings and outward normals are kept.
-//! tobj reports no line numbers; when it fails, or a coordinate is NaN or infinite, a cheap scan
-//! of the text finds the offending line for the message.
+//!
+//! Objects: tobj treats `o` and `g` alike: each starts a new model named by the rest of its
+//! line (trimmed; `g a b` is one model `a b`, and `o city` followed by `g ground` names the
+//! faces `ground`), a `usemtl` change may split a model into two of the same name, and faces
+//! above any `o`/`g` (or under an empty one) get tobj's placeholder `unnamed_object`. Models of
+//! the same name are one object here, and the placeholder becomes the file stem, so a file
+//! without names is one object named after the file.
+//!
+//! Lines: tobj reports no line numbers. A cheap scan of the text maps every triangle to the line
+//! of its statement: tobj makes `k − 2` triangles, fanned from the first corner, of every `f`
+//! statement with `k ≥ 3` corners, and (a tobj quirk) of every `l` statement with as many, in
+//! file order; shorter statements make none. When tobj fails, or a coordinate is NaN or
+//! infinite, the same kind of scan finds the offending line for the message.
 
-use super::{MeshError, TriMesh};
+use super::load::{check_scale, file_stem, finish, to_world, LoadedMesh, RawMesh, SourceUnit};
+use super::MeshError;
 use crate::geometry::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -61,28 +73,11 @@ impl Default for ObjOptions {
     }
 }
 
-/// A loaded mesh and what loading dropped.
-#[derive(Clone, Debug)]
-pub struct LoadedMesh {
-    pub mesh: TriMesh,
-    /// Zero-area faces skipped.
-    pub degenerate_skipped: usize,
-    /// Vertices merged into another at the same position.
-    pub vertices_welded: usize,
-    /// Triangles before cleanup (after triangulation).
-    pub triangles_read: usize,
-}
-
 /// Reads an OBJ file (see the module doc for what is done to it).
 pub fn load_obj(path: impl AsRef<Path>, options: &ObjOptions) -> Result<LoadedMesh, MeshError> {
     let path = path.as_ref();
     let owned = || path.to_path_buf();
-    if !(options.scale.is_finite() && options.scale > 0.0) {
-        return Err(MeshError::Invalid {
-            path: owned(),
-            what: format!("scale {} is not a positive finite number", options.scale),
-        });
-    }
+    check_scale(path, options)?;
     let bytes = std::fs::read(path).map_err(|source| MeshError::Read {
         path: owned(),
         source,
@@ -109,23 +104,31 @@ pub fn load_obj(path: impl AsRef<Path>, options: &ObjOptions) -> Result<LoadedMe
     )
     .map_err(|e| syntax_error(path, text, e))?;
 
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
+    let stem = file_stem(path);
+    let mut raw = RawMesh::default();
     for model in &models {
-        let base = vertices.len() as u32;
+        let base = raw.vertices.len() as u32;
         let mesh = &model.mesh;
         for p in mesh.positions.chunks_exact(3) {
-            let v = Vec3::new(p[0], p[1], p[2]) * options.scale;
-            vertices.push(match options.up_axis {
-                UpAxis::Z => v,
-                UpAxis::Y => Vec3::new(v.x, -v.z, v.y),
-            });
+            raw.vertices
+                .push(to_world(Vec3::new(p[0], p[1], p[2]), options));
         }
+        let name = if model.name == "unnamed_object" {
+            stem.as_str()
+        } else {
+            model.name.as_str()
+        };
+        let object = raw.object(name);
         for t in mesh.indices.chunks_exact(3) {
-            triangles.push([base + t[0], base + t[1], base + t[2]]);
+            raw.triangles.push([base + t[0], base + t[1], base + t[2]]);
+            raw.face_object.push(object);
         }
     }
-    if vertices.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
+    if raw
+        .vertices
+        .iter()
+        .any(|v| !v.iter().all(|c| c.is_finite()))
+    {
         let line = first_line(text, |words| {
             words.first() == Some(&"v")
                 && words[1..words.len().min(4)]
@@ -147,21 +150,27 @@ pub fn load_obj(path: impl AsRef<Path>, options: &ObjOptions) -> Result<LoadedMe
             },
         });
     }
-    let triangles_read = triangles.len();
-    let (mesh, stats) =
-        TriMesh::from_triangles(&vertices, &triangles).map_err(|e| MeshError::Invalid {
-            path: owned(),
-            what: e.to_string(),
-        })?;
-    if mesh.is_empty() {
-        return Err(MeshError::Empty { path: owned() });
+    raw.face_source = triangle_lines(text);
+    if raw.face_source.len() != raw.triangles.len() {
+        // The scan disagrees with tobj (a construct it treats otherwise): lines unknown, rather
+        // than wrong.
+        raw.face_source = vec![0; raw.triangles.len()];
     }
-    Ok(LoadedMesh {
-        mesh,
-        degenerate_skipped: stats.degenerate_skipped,
-        vertices_welded: stats.vertices_welded,
-        triangles_read,
-    })
+    finish(path, raw, SourceUnit::Line)
+}
+
+/// The 1-based line of each triangle tobj makes, in its order (see the module doc).
+fn triangle_lines(text: &str) -> Vec<u32> {
+    let mut lines = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if matches!(words.next(), Some("f") | Some("l")) {
+            let corners = words.count();
+            let line = u32::try_from(n + 1).unwrap_or(u32::MAX);
+            lines.extend(std::iter::repeat_n(line, corners.saturating_sub(2)));
+        }
+    }
+    lines
 }
 
 /// The 1-based number of the first line whose whitespace-split words satisfy `bad`.
@@ -291,6 +300,29 @@ mod tests {
         // Counter-clockwise seen from +y_obj, i.e. from +z_world: the normal points up.
         let [a, b, c] = loaded.mesh.triangle(crate::geometry::FaceId(0));
         assert!((b - a).cross(&(c - a)).z > 0.0);
+    }
+
+    #[test]
+    fn objects_and_lines_follow_tobj() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write(
+            dir.path(),
+            "t.obj",
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\no roof\nf 1 2 2\nl 1 3 5\ng\nf 1 5 2\n",
+        );
+        let loaded = load_obj(&path, &ObjOptions::default()).unwrap();
+        // The quad fans into two triangles of line 6; the degenerate face of line 8 is dropped;
+        // tobj makes a triangle of the 3-corner `l` of line 9; the empty `g` is the file stem.
+        assert_eq!(loaded.face_source, vec![6, 6, 9, 11]);
+        assert_eq!(loaded.degenerate_skipped, 1);
+        assert_eq!(loaded.objects, vec!["t".to_string(), "roof".to_string()]);
+        assert_eq!(loaded.face_object, vec![0, 0, 1, 0]);
+        assert_eq!(loaded.source_unit, SourceUnit::Line);
+        assert_eq!(loaded.object_of(crate::geometry::FaceId(2)), "roof");
+        assert_eq!(
+            loaded.source_of(crate::geometry::FaceId(3)).to_string(),
+            "line 11"
+        );
     }
 
     #[test]

@@ -14,7 +14,7 @@ use crate::collision::{
 };
 use crate::distance_grid::DistanceGrid;
 use crate::geometry::Vec3;
-use crate::mesh::{load_obj, ObjOptions};
+use crate::mesh::{load_mesh, ObjOptions};
 use crate::scene::{self, CollisionMethod, Scene};
 use crate::solver::FluidParameters;
 use rayon::prelude::*;
@@ -65,7 +65,7 @@ pub fn load_obstacle(
         scale: model.scale,
         up_axis,
     };
-    let loaded = load_obj(&mesh_path, &options).map_err(SimulationError::Mesh)?;
+    let loaded = load_mesh(&mesh_path, &options).map_err(SimulationError::Mesh)?;
     let rebuild = format!(
         "rebuild it with `preprocess {} -o {} --up-axis {} --scale {}`",
         mesh_path.display(),
