@@ -51,6 +51,9 @@ impl MeshFormat {
     }
 }
 
+/// How many dropped degenerate faces [`LoadedMesh::degenerate_sources`] keeps.
+pub const DEGENERATE_EXAMPLES: usize = 5;
+
 /// What the per-face source positions of a [`LoadedMesh`] count.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub enum SourceUnit {
@@ -99,6 +102,9 @@ pub struct LoadedMesh {
     pub face_object: Vec<u32>,
     /// Per face of `mesh.triangles`: where the file stated it, in `source_unit`s.
     pub face_source: Vec<u32>,
+    /// Where the file stated the first few faces dropped as degenerate (at most
+    /// [`DEGENERATE_EXAMPLES`]).
+    pub degenerate_sources: Vec<u32>,
     pub source_unit: SourceUnit,
 }
 
@@ -114,6 +120,7 @@ impl LoadedMesh {
             objects: vec![name.to_string()],
             face_object: vec![0; faces],
             face_source: (0..faces as u32).collect(),
+            degenerate_sources: Vec::new(),
             source_unit: SourceUnit::Triangle,
         }
     }
@@ -222,6 +229,17 @@ pub(crate) fn finish(path: &Path, raw: RawMesh, unit: SourceUnit) -> Result<Load
             .map(|&t| per_face.get(t as usize).copied().unwrap_or(0))
             .collect()
     };
+    let mut degenerate_sources = Vec::new();
+    let mut next_kept = kept.iter().peekable();
+    for t in 0..triangles_read {
+        if next_kept.peek() == Some(&&(t as u32)) {
+            next_kept.next();
+        } else if degenerate_sources.len() < DEGENERATE_EXAMPLES {
+            degenerate_sources.push(raw.face_source.get(t).copied().unwrap_or(0));
+        } else {
+            break;
+        }
+    }
     let mut objects = raw.objects;
     if objects.is_empty() {
         objects.push(file_stem(path));
@@ -229,6 +247,7 @@ pub(crate) fn finish(path: &Path, raw: RawMesh, unit: SourceUnit) -> Result<Load
     Ok(LoadedMesh {
         face_object: pick(&raw.face_object),
         face_source: pick(&raw.face_source),
+        degenerate_sources,
         mesh,
         degenerate_skipped: stats.degenerate_skipped,
         vertices_welded: stats.vertices_welded,
