@@ -9,10 +9,13 @@
 //! [`analyse`] runs everything: [`Topology::of`] (edges, shells, orientation repair),
 //! [`Closure::of`] (the bounding-box closure of an open model), the duplicate scan, and the
 //! overlap test between closed shells: two closed shells whose boxes overlap are tested face
-//! against face ([`triangle_contact`] on the faces whose boxes overlap, swept along x); a
-//! crossing makes them *intersecting*, a contact without crossing *touching* (coplanar faces
-//! in contact, a shared edge or vertex); with no contact at all, one is *contained* in the
-//! other when the winding number of the other at one of its vertices is at least ½.
+//! against face ([`triangle_contact`] on the faces whose boxes overlap, swept along x); faces
+//! crossing make them *intersecting*; faces only in contact (coplanar faces, a shared edge or
+//! vertex, or faces meeting along their edges) make them intersecting if points just behind
+//! the contacting faces of one (at their centroids and towards their corners) are inside the
+//! other (winding number ≥ ½: the volumes overlap), else *touching*; with no contact at all, one
+//! is *contained* in the other when the winding number of the other at one of its vertices is
+//! at least ½.
 //!
 //! Defects (what `--strict` refuses): faces the repair flipped, open boundary edges (not closed
 //! by T-junctions nor by the bounding-box closure), non-manifold edges, duplicated faces (the
@@ -34,6 +37,8 @@ use std::fmt;
 
 /// Examples kept per kind of defect.
 pub const EXAMPLES: usize = 5;
+/// Faces in contact per shell whose inner side is sampled to tell intersecting from touching.
+const VOLUME_SAMPLES: usize = 32;
 /// Version of [`MeshReport::to_json`]'s format.
 pub const REPORT_VERSION: u32 = 1;
 
@@ -108,7 +113,8 @@ pub struct MeshReport {
     pub t_junction_links: usize,
     /// Edges with faces of more than one object (not defects: solids touching).
     pub shared_edges: usize,
-    /// Faces whose side the geometry cannot fix (not counted again as defects).
+    /// Faces whose side the geometry cannot fix (not counted again as defects; duplicated
+    /// faces are counted as such, not here).
     pub undetermined: Defect,
 }
 
@@ -185,32 +191,16 @@ pub fn analyse(loaded: &LoadedMesh) -> MeshAnalysis {
         if shell.non_orientable {
             report.non_orientable_shells.add(face(shell.faces[0]));
         }
-        if !shell.determined {
+        if !shell.determined && !shell.duplicate {
             for &f in &shell.faces {
                 report.undetermined.add(face(f));
             }
         }
     }
-    // Duplicates: faces sorted by their sorted corners; every face after the first of a run.
-    let mut keys: Vec<([u32; 3], u32)> = mesh
-        .triangles
-        .iter()
-        .enumerate()
-        .map(|(f, t)| {
-            let mut k = *t;
-            k.sort_unstable();
-            (k, f as u32)
-        })
-        .collect();
-    keys.sort_unstable();
-    let mut duplicates: Vec<u32> = keys
-        .windows(2)
-        .filter(|w| w[0].0 == w[1].0)
-        .map(|w| w[1].1)
-        .collect();
-    duplicates.sort_unstable();
-    for f in duplicates {
-        report.duplicated_faces.add(face(FaceId(f)));
+    for (f, &copy) in super::topology::duplicates(mesh).iter().enumerate() {
+        if copy {
+            report.duplicated_faces.add(face(FaceId(f as u32)));
+        }
     }
     report.degenerate_faces.count = loaded.degenerate_skipped;
     report.degenerate_faces.examples = loaded
@@ -294,6 +284,8 @@ fn overlapping_shells(mesh: &TriMesh, topology: &Topology) -> Vec<(Overlap, Face
             items.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.3.cmp(&y.3)));
             let mut contact = Contact::None;
             let mut witness = (sa.faces[0], sb.faces[0]);
+            // Faces of each shell in contact with the other (a few, for the volume test).
+            let mut touching: [Vec<FaceId>; 2] = [Vec::new(), Vec::new()];
             'sweep: for (k, x) in items.iter().enumerate() {
                 for y in &items[k + 1..] {
                     if y.0 > x.1 {
@@ -304,6 +296,15 @@ fn overlapping_shells(mesh: &TriMesh, topology: &Topology) -> Vec<(Overlap, Face
                     }
                     let (fa, fb) = if x.2 { (y.3, x.3) } else { (x.3, y.3) };
                     let c = triangle_contact(&mesh.triangle(fa), &mesh.triangle(fb));
+                    if c == Contact::None {
+                        continue;
+                    }
+                    for (side, f) in [(0, fa), (1, fb)] {
+                        let list = &mut touching[side];
+                        if list.len() < VOLUME_SAMPLES && !list.contains(&f) {
+                            list.push(f);
+                        }
+                    }
                     if c > contact {
                         contact = c;
                         witness = (fa, fb);
@@ -313,19 +314,47 @@ fn overlapping_shells(mesh: &TriMesh, topology: &Topology) -> Vec<(Overlap, Face
                     }
                 }
             }
+            let winding = |shell: &super::topology::Shell, p: &Vec3| {
+                shell
+                    .faces
+                    .iter()
+                    .map(|&f| solid_angle(p, &oriented(f)))
+                    .sum::<f64>()
+                    / (4.0 * std::f64::consts::PI)
+            };
+            // Points just inside a shell, behind its face `f` (at the centroid and towards each
+            // corner): inside the other shell too means the volumes overlap.
+            let behind = |f: FaceId| {
+                let [a, b, c] = oriented(f);
+                let n = (b - a).cross(&(c - a));
+                let size = (b - a).norm().max((c - a).norm());
+                let step = n.normalize() * (1e-6 * size);
+                let centre = (a + b + c) / 3.0;
+                [
+                    centre,
+                    (2.0 * centre + a) / 3.0,
+                    (2.0 * centre + b) / 3.0,
+                    (2.0 * centre + c) / 3.0,
+                ]
+                .map(|p| p - step)
+            };
+            let volumes_overlap = || {
+                touching[1]
+                    .iter()
+                    .any(|&f| behind(f).iter().any(|p| winding(sa, p) >= 0.5))
+                    || touching[0]
+                        .iter()
+                        .any(|&f| behind(f).iter().any(|p| winding(sb, p) >= 0.5))
+            };
             match contact {
                 Contact::Crossing => pairs.push((Overlap::Intersecting, witness.0, witness.1)),
+                // Faces meeting along their edges can still pass through each other.
+                Contact::Touching if volumes_overlap() => {
+                    pairs.push((Overlap::Intersecting, witness.0, witness.1))
+                }
                 Contact::Touching => pairs.push((Overlap::Touching, witness.0, witness.1)),
                 Contact::None => {
                     // No contact: a vertex of one is inside the other or the shells are apart.
-                    let winding = |shell: &super::topology::Shell, p: &Vec3| {
-                        shell
-                            .faces
-                            .iter()
-                            .map(|&f| solid_angle(p, &oriented(f)))
-                            .sum::<f64>()
-                            / (4.0 * std::f64::consts::PI)
-                    };
                     let vertex =
                         |f: FaceId| mesh.vertices[mesh.triangles[f.0 as usize][0] as usize];
                     if winding(sa, &vertex(sb.faces[0])) >= 0.5 {

@@ -17,6 +17,8 @@
 //!   rule (consistent when they run in opposite directions), and an edge covered over its whole
 //!   length is not open. Detected on a uniform hash grid of the boundary edges, tolerance
 //!   [`COLLINEAR_TOLERANCE`] of the model's size.
+//! - Duplicated faces (the same three vertices as an earlier face) are left out of the edges:
+//!   each is a shell of its own, never flipped ([`duplicates`]).
 //! - Shells: faces connected through manifold edges and T-junctions (not through non-manifold
 //!   edges, whose pairing is ambiguous). A shell is closed when it has no open boundary edge.
 //! - Repair: a breadth-first walk of each shell from its lowest face flips faces so that every
@@ -101,6 +103,8 @@ pub struct Shell {
     pub determined: bool,
     /// Some pair of neighbours could not be made to agree (non-orientable).
     pub non_orientable: bool,
+    /// A duplicated face (see [`duplicates`]), alone in its shell and never flipped.
+    pub duplicate: bool,
     /// Signed volume after the repair, m³ (meaningful for closed shells: positive).
     pub volume: f64,
 }
@@ -126,8 +130,12 @@ impl Topology {
     pub fn of(mesh: &TriMesh, face_object: &[u32]) -> Topology {
         let n_faces = mesh.triangles.len();
         let object_of = |f: usize| face_object.get(f).copied().unwrap_or(0);
+        let duplicate = duplicates(mesh);
         let mut incidences: Vec<Incidence> = Vec::with_capacity(3 * n_faces);
         for (f, t) in mesh.triangles.iter().enumerate() {
+            if duplicate[f] {
+                continue;
+            }
             for k in 0..3 {
                 let (i, j) = (t[k], t[(k + 1) % 3]);
                 incidences.push(Incidence {
@@ -237,6 +245,7 @@ impl Topology {
             shells.push(Shell {
                 faces,
                 object: object_of(seed),
+                duplicate: duplicate[seed],
                 closed: true,
                 non_orientable,
                 volume: 0.0,
@@ -277,7 +286,7 @@ impl Topology {
             }
         }
         for shell in &mut shells {
-            shell.closed = shell.rim_open == 0 && shell.rim_non_manifold == 0;
+            shell.closed = !shell.duplicate && shell.rim_open == 0 && shell.rim_non_manifold == 0;
         }
 
         // Orient each shell outward.
@@ -288,12 +297,16 @@ impl Topology {
             let has_volume = volume_walked.abs() > 1e-9 * scale * scale * scale;
             // Its two sides are interchangeable: a doubly covered closed sheet, or an open piece
             // whose whole rim lies on other shells' edges (a partition between two solids).
-            shell.determined = if shell.closed {
+            shell.determined = if shell.duplicate {
+                false
+            } else if shell.closed {
                 has_volume
             } else {
                 shell.rim_open > 0
             };
-            let reverse = if shell.closed && has_volume {
+            let reverse = if shell.duplicate {
+                false
+            } else if shell.closed && has_volume {
                 volume_walked < 0.0
             } else {
                 // Area agreeing with the walk's orientation minus area disagreeing.
@@ -344,6 +357,31 @@ impl Topology {
                 .collect(),
         }
     }
+}
+
+/// Per face: it has the same three vertices (in any order or winding) as an earlier face. Such
+/// copies take no part in the adjacency (they would make every edge they touch non-manifold,
+/// cutting their original out of its shell): each is a shell of its own, kept as it is, and the
+/// report counts it.
+pub fn duplicates(mesh: &TriMesh) -> Vec<bool> {
+    let mut keys: Vec<([u32; 3], u32)> = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(f, t)| {
+            let mut k = *t;
+            k.sort_unstable();
+            (k, f as u32)
+        })
+        .collect();
+    keys.sort_unstable();
+    let mut duplicate = vec![false; mesh.triangles.len()];
+    for w in keys.windows(2) {
+        if w[0].0 == w[1].0 {
+            duplicate[w[1].1 as usize] = true;
+        }
+    }
+    duplicate
 }
 
 fn face_area(mesh: &TriMesh, f: FaceId) -> f64 {
