@@ -210,7 +210,7 @@ fn bad_meshes_are_refused_without_output() {
             b"ply\nformat binary_little_endian 1.0\n\xff\xfe\x00\x01",
         )],
         &["mesh.ply", "-o", "g.grid"],
-        &["mesh.ply: not a text OBJ file"],
+        &["mesh.ply: unsupported mesh format (expected a file ending in .obj, .stl, .gltf or .glb)"],
     );
     refused(
         &[("notes.obj", b"hello, this is not a mesh\n")],

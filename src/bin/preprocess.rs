@@ -1,8 +1,9 @@
-//! `preprocess`: triangle mesh (OBJ) -> nearest-face grid file, and `preprocess probe` to query one.
+//! `preprocess`: triangle mesh (OBJ, STL, glTF) -> nearest-face grid file, and `preprocess probe`
+//! to query one.
 //!
 //! ```text
 //! preprocess MESH -o GRID [--support-radius H] [--cell-size S] [--band B] [--scale F]
-//!            [--up-axis y|z] [--max-memory 4GiB] [--quiet]
+//!            [--up-axis y|z] [--max-memory 4GiB] [--strict] [--quiet]
 //! preprocess probe GRID POINTS        (POINTS: CSV x,y,z, or - for stdin)
 //! ```
 //! The bare form builds (a mesh file literally named `probe` must be given as `./probe`).
@@ -45,7 +46,8 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct BuildArgs {
-    /// The mesh (Wavefront OBJ; all objects merged, polygons triangulated).
+    /// The mesh: Wavefront OBJ, STL (binary or ASCII) or glTF 2.0 (.gltf, .glb), by extension;
+    /// all objects merged, polygons triangulated.
     #[arg(required = true)]
     mesh: Option<PathBuf>,
     /// The grid file to write.
@@ -79,7 +81,15 @@ struct BuildArgs {
     /// Refuse a grid needing more memory than this (e.g. 4GiB, 512MiB, 1000000).
     #[arg(long, value_name = "BYTES", default_value = "4GiB")]
     max_memory: String,
-    /// No parameters line, progress bar or summary.
+    /// Refuse (exit code 2) a mesh with any defect of the mesh report: flipped faces, open
+    /// boundary edges (other than the ground's rim on the bounding box, which the closure
+    /// closes, and T-junctions), non-manifold edges, duplicated or degenerate faces,
+    /// non-orientable shells, overlapping closed shells; the message names the first faces and
+    /// their lines (docs/meshes.md). The bundled city is not strict-clean (open building bottoms,
+    /// the basin's touching walls).
+    #[arg(long)]
+    strict: bool,
+    /// No parameters line, mesh report, progress bar or summary.
     #[arg(short, long)]
     quiet: bool,
 }
@@ -131,6 +141,7 @@ impl TryFrom<BuildArgs> for BuildConfig {
             band_given: a.band.is_some(),
             max_memory,
             quiet: a.quiet,
+            strict: a.strict,
         })
     }
 }

@@ -8,6 +8,7 @@ use super::{format_bytes, BuildOptions, DistanceGrid, GridError, GridParams};
 use crate::atomic_file::is_stdio;
 use crate::cli::{CliError, Context};
 use crate::geometry::Vec3;
+use crate::mesh::report::analyse;
 use crate::mesh::{load_mesh, ObjOptions};
 use crate::progress::Progress;
 use std::io::{BufRead, Write};
@@ -26,6 +27,8 @@ pub struct BuildConfig {
     pub band_given: bool,
     pub max_memory: u64,
     pub quiet: bool,
+    /// Refuse a mesh with any defect of the mesh report (docs/meshes.md).
+    pub strict: bool,
 }
 
 /// Builds and writes the grid; prints the parameters, progress and the one-line summary on
@@ -62,6 +65,17 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
     }
     let loaded = load_mesh(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
+    // The mesh report (topology, repair, closure, defects): milliseconds per 10 k faces.
+    let report = analyse(&loaded).report;
+    say(format!("preprocess: mesh: {report}"));
+    if config.strict && report.defect_count() > 0 {
+        return Err(CliError::bad_input(format!(
+            "{}: --strict: {} defects ({}); see docs/meshes.md",
+            config.mesh.display(),
+            report.defect_count(),
+            report.defects().join("; ")
+        )));
+    }
     let progress = Progress::new(100, "%", config.quiet);
     progress.set_message("building grid");
     let report = |done: u64, total: u64| progress.set_position(done * 100 / total.max(1));

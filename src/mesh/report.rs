@@ -481,7 +481,7 @@ impl fmt::Display for MeshReport {
             write!(f, ", {} T-junction links", self.t_junction_links)?;
         }
         let kinds = [
-            (self.flipped.count, "flipped faces (repaired)"),
+            (self.flipped.count, "flipped faces"),
             (self.open_edges.count, "open boundary edges"),
             (self.non_manifold_edges.count, "non-manifold edges"),
             (self.duplicated_faces.count, "duplicated faces"),
