@@ -144,6 +144,14 @@ pub struct MeshAnalysis {
     pub report: MeshReport,
 }
 
+impl MeshAnalysis {
+    /// The winding-number tree of the model as analysed: `mesh` (the one analysed) with the
+    /// repaired windings, plus the bounding-box closure.
+    pub fn winding_tree(&self, mesh: &TriMesh) -> super::winding::WindingTree {
+        super::winding::WindingTree::of_model(mesh, &self.topology.flipped, Some(&self.closure))
+    }
+}
+
 /// Analyses a loaded mesh (see the module doc). Deterministic; O(F log F) plus the face pairs
 /// of overlapping closed shells.
 pub fn analyse(loaded: &LoadedMesh) -> MeshAnalysis {

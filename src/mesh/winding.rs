@@ -23,7 +23,8 @@
 //!   the paper recommends. Measured (`tests/winding_number.rs`): largest error 0.045 in the
 //!   city's grid band, 0.072 at the centre of a sphere, where every node is at the same
 //!   distance and their truncation errors add up with one sign; 0.0021 and 3e-5 there at β = 10
-//!   and 20. The cost grows about as β²: 53 k calls/s on one core at β = 2 on the city.
+//!   and 20. The cost grows about as β²: 35 k calls/s on one core at β = 2 in the city's grid
+//!   band (53 k at random points of its box), 1.2 M around a sphere of 9 k faces.
 //! - [`WindingTree::inside`] is the inside test preprocess can call per grid cell: the fast
 //!   value decides unless it is within [`FAST_MARGIN`] of ½; then a value at β =
 //!   [`ACCURATE_BETA`] decides unless it is within [`ACCURATE_MARGIN`] of ½; then the exact sum
