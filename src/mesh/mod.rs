@@ -8,10 +8,13 @@
 //! [`TriMesh::from_triangles`] is the one way in: it welds vertices at bit-identical positions
 //! (OBJ exporters duplicate a position per normal or texture coordinate; the pseudonormals of the
 //! grid need the shared edges), drops zero-area faces and rejects non-finite coordinates.
+//!
 //! Reading files: [`load_mesh`] dispatches by extension to [`obj`], [`stl`] and [`gltf`]; every
 //! reader returns a [`LoadedMesh`] carrying, per face, its object and where the file stated it.
-//! Meshes are never changed on load; [`topology`] measures and repairs windings, [`report`]
-//! counts every defect, [`closure`] and [`winding`] decide inside and outside.
+//! Loading never changes windings nor fills holes: [`topology`] measures and repairs windings,
+//! [`report`] counts every defect, [`closure`] and [`winding`] decide inside and outside
+//! (docs/meshes.md). Not here: holes filled, self-intersections resolved, vertices merged
+//! within a tolerance.
 
 pub mod closure;
 pub mod generate;

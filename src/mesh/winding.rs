@@ -20,11 +20,11 @@
 //!   expansion to second order, `(N·K(y) + J(y) : T) / 4π` with `y = c − p`, `K(y) = y/|y|³`,
 //!   `J(y) = (I − 3ŷŷᵀ)/|y|³` (exact for the linear term, since ∫ₙ (x − c) dA = aₙ (x̄ₙ − c)); a
 //!   nearer node is opened, and leaves are summed exactly. β = [`DEFAULT_BETA`] = 2, the value
-//!   the paper recommends. Measured (`tests/winding_number.rs`): largest error 0.045 in the
+//!   the paper recommends. Measured (`tests/winding_number.rs`): largest error 0.040 in the
 //!   city's grid band, 0.072 at the centre of a sphere, where every node is at the same
-//!   distance and their truncation errors add up with one sign; 0.0021 and 3e-5 there at β = 10
-//!   and 20. The cost grows about as β²: 35 k calls/s on one core at β = 2 in the city's grid
-//!   band (53 k at random points of its box), 1.2 M around a sphere of 9 k faces.
+//!   distance and their truncation errors add up with one sign; 0.0008 and 0.0026 there at
+//!   β = 10. The cost grows about as β²: about 60 k calls/s on one core at β = 2 in the city's
+//!   grid band (leaves of 4 triangles: 1.8 times faster than 8, as fast as 2).
 //! - [`WindingTree::inside`] is the inside test preprocess can call per grid cell: the fast
 //!   value decides unless it is within [`FAST_MARGIN`] of ½; then a value at β =
 //!   [`ACCURATE_BETA`] decides unless it is within [`ACCURATE_MARGIN`] of ½; then the exact sum
@@ -46,16 +46,16 @@ use crate::geometry::Vec3;
 /// Opening parameter β of the fast evaluation: nodes nearer than β times their radius are opened.
 pub const DEFAULT_BETA: f64 = 2.0;
 /// Triangles per leaf.
-pub const LEAF_SIZE: usize = 8;
+pub const LEAF_SIZE: usize = 4;
 /// [`WindingTree::inside`] trusts the fast value when it is farther than this from ½: twice the
 /// largest error of the fast value measured in `tests/winding_number.rs` (0.072, at the centre
-/// of a sphere, where the truncation errors of all the surrounding nodes add up; 0.045 in the
+/// of a sphere, where the truncation errors of all the surrounding nodes add up; 0.040 in the
 /// city's band; far smaller at most points).
 pub const FAST_MARGIN: f64 = 0.15;
 /// Else it evaluates again with this opening parameter...
 pub const ACCURATE_BETA: f64 = 10.0;
 /// ...and trusts that value when it is farther than this from ½ (more than twice the largest
-/// error measured at β = 10, 0.0021 at the sphere's centre); else it sums exactly.
+/// error measured at β = 10, 0.0026 at the sphere's centre); else it sums exactly.
 pub const ACCURATE_MARGIN: f64 = 0.01;
 
 const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
