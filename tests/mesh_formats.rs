@@ -329,7 +329,7 @@ fn malformed_files_name_the_position() {
         )
         .as_bytes(),
     );
-    assert!(e.contains("cycle") || e.contains("invalid glTF"), "{e}");
+    assert!(e.contains("node 1: the node hierarchy has a cycle"), "{e}");
     let glb = glb(&mesh);
     let e = error(d, "short.glb", &glb[..glb.len() - 7]);
     assert!(e.contains("byte 8") && e.contains("truncated"), "{e}");

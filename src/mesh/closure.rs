@@ -227,3 +227,43 @@ fn push_subdivided(triangles: &mut Vec<[Vec3; 3]>, t: [Vec3; 3], longest: f64) {
         push_subdivided(triangles, piece, longest);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::winding::WindingTree;
+
+    #[test]
+    fn an_upward_sheet_becomes_a_slab() {
+        // A 4 × 3 ground sheet split into 1 m quads, facing up, as a city's ground is.
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for j in 0..=3 {
+            for i in 0..=4 {
+                vertices.push(Vec3::new(i as f64, j as f64, 0.0));
+            }
+        }
+        let at = |i: u32, j: u32| j * 5 + i;
+        for j in 0..3 {
+            for i in 0..4 {
+                triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let (sheet, _) = TriMesh::from_triangles(&vertices, &triangles).unwrap();
+        let topology = Topology::of(&sheet, &[]);
+        let closure = Closure::of(&sheet, &topology);
+        // The rim: 2 × (4 + 3) edges, all on the box's sides.
+        assert_eq!(closure.closed_edges.len(), 14);
+        assert_eq!(closure.bottom, -4.0);
+        let tree = WindingTree::of_model(&sheet, &topology.flipped, Some(&closure));
+        let below = tree.brute_force(&Vec3::new(1.3, 1.7, -0.5));
+        let above = tree.brute_force(&Vec3::new(1.3, 1.7, 0.5));
+        let outside = tree.brute_force(&Vec3::new(-0.5, 1.7, -0.5));
+        assert!((below - 1.0).abs() < 1e-12, "{below}");
+        assert!(
+            above.abs() < 1e-12 && outside.abs() < 1e-12,
+            "{above} {outside}"
+        );
+    }
+}

@@ -521,3 +521,93 @@ fn collinear_overlap(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3, tolerance: f64) -> 
     let overlap = tc.max(td).min(length) - tc.min(td).max(0.0);
     (overlap > tolerance).then_some(overlap)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mesh(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> TriMesh {
+        let v: Vec<Vec3> = vertices
+            .iter()
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
+            .collect();
+        TriMesh::from_triangles(&v, triangles).unwrap().0
+    }
+
+    #[test]
+    fn t_junction_links_a_big_face_to_split_neighbours() {
+        // A unit square (two triangles, normal +z) whose edge y = 0 meets a wall along it split
+        // in two, at x = 0.5: the wall's top edges overlap the square's edge, not share it.
+        let m = mesh(
+            &[
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.5, 0.0, 0.0],
+                [0.0, 0.0, -1.0],
+                [0.5, 0.0, -1.0],
+                [1.0, 0.0, -1.0],
+            ],
+            // Square; then the wall below y = 0 facing −y, its second triangle reversed.
+            &[
+                [0, 1, 2],
+                [0, 2, 3],
+                [5, 6, 4],
+                [5, 4, 0],
+                [6, 7, 1],
+                [6, 4, 1],
+            ],
+        );
+        let t = Topology::of(&m, &[]);
+        assert_eq!(t.shells.len(), 1);
+        assert_eq!(t.t_junction_links, 2);
+        // The wall's reversed triangle disagrees with its neighbours: the only one flipped.
+        assert_eq!(t.flipped, vec![false, false, false, false, false, true]);
+        let covered = t
+            .edges
+            .iter()
+            .filter(|e| e.kind == EdgeKind::Boundary && !e.is_open())
+            .count();
+        // The square's edge y = 0 and the wall's two top edges.
+        assert_eq!(covered, 3);
+    }
+
+    #[test]
+    fn mobius_band_is_non_orientable_and_inside_out_box_is_reversed() {
+        let n = 8;
+        let mut v = Vec::new();
+        for i in 0..n {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let twist = a / 2.0;
+            for s in [-0.3, 0.3] {
+                let r = 1.0 + s * twist.cos();
+                v.push([r * a.cos(), r * a.sin(), s * twist.sin()]);
+            }
+        }
+        let mut t = Vec::new();
+        for i in 0..n as u32 {
+            let (a, b) = (2 * i, 2 * i + 1);
+            // The last strip joins with the sides swapped: the half twist.
+            let (c, d) = if i + 1 == n as u32 {
+                (1, 0)
+            } else {
+                (2 * i + 2, 2 * i + 3)
+            };
+            t.push([a, c, d]);
+            t.push([a, d, b]);
+        }
+        let band = Topology::of(&mesh(&v, &t), &[]);
+        assert!(band.shells[0].non_orientable);
+        let cube = crate::mesh::generate::box_mesh(Vec3::zeros(), Vec3::repeat(1.0), 1);
+        let inside_out = TriMesh {
+            vertices: cube.vertices.clone(),
+            triangles: cube.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect(),
+        };
+        let t = Topology::of(&inside_out, &[]);
+        assert!(t.shells[0].closed && t.shells[0].determined);
+        assert_eq!(t.flipped_count(), 12);
+        assert!((t.shells[0].volume - 1.0).abs() < 1e-12);
+        assert_eq!(t.repaired(&inside_out), cube);
+    }
+}
