@@ -75,7 +75,8 @@ struct BuildArgs {
         allow_hyphen_values = true
     )]
     scale: f64,
-    /// The mesh's up axis: y (OBJ convention, rotated to the Z-up world) or z.
+    /// The mesh's up axis: y (the OBJ and glTF convention, rotated to the Z-up world) or z (most
+    /// STL exports).
     #[arg(long, value_name = "AXIS", default_value = "y")]
     up_axis: String,
     /// Refuse a grid needing more memory than this (e.g. 4GiB, 512MiB, 1000000).
