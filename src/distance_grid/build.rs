@@ -270,6 +270,7 @@ pub fn build(
         corners: face_data.corners,
         boxes: face_data.boxes,
         volume_map: None,
+        mesh_report: None,
     };
     Ok((grid, stats))
 }

@@ -53,7 +53,8 @@ impl DistanceGrid {
             faces: self.mesh.triangles.len() as u64,
             bricks: self.brick_keys.len() as u64,
             candidates: self.candidates.len() as u64,
-        }) + 8
+        }) + 16
+            + self.mesh_report.as_ref().map_or(0, |r| r.len() as u64)
             + self.volume_map.as_ref().map_or(0, map_layer_len)
     }
 
@@ -99,6 +100,9 @@ impl DistanceGrid {
         )?;
         write_u32s(w, &mut buffer, self.cell_start.iter().copied())?;
         write_u32s(w, &mut buffer, self.candidates.iter().copied())?;
+        let report = self.mesh_report.as_deref().unwrap_or("").as_bytes();
+        w.write_all(&(report.len() as u64).to_le_bytes())?;
+        w.write_all(report)?;
         match &self.volume_map {
             None => w.write_all(&0u64.to_le_bytes())?,
             Some(map) => {
@@ -208,7 +212,7 @@ impl DistanceGrid {
         let Some(base_len) = checked_payload_len(&counts) else {
             return corrupt("array sizes");
         };
-        if brick as usize != BRICK || base_len.checked_add(8).is_none_or(|n| n > stated_payload) {
+        if brick as usize != BRICK || base_len.checked_add(16).is_none_or(|n| n > stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -244,8 +248,19 @@ impl DistanceGrid {
             .collect();
         let cell_start = data.u32s(nb * BRICK_CELLS + 1);
         let candidates = data.u32s(nc);
+        let report_len = data.u64();
+        let Some(after_report) = (stated_payload - base_len - 8).checked_sub(report_len) else {
+            return corrupt("mesh report length");
+        };
+        let mesh_report = match report_len {
+            0 => None,
+            n => match String::from_utf8(data.take(n as usize).to_vec()) {
+                Ok(text) => Some(text),
+                Err(_) => return corrupt("mesh report"),
+            },
+        };
         let layer_len = data.u64();
-        if Some(layer_len) != (stated_payload - base_len).checked_sub(8) {
+        if Some(layer_len) != after_report.checked_sub(8) {
             return corrupt("volume map length");
         }
         let volume_map = if layer_len == 0 {
@@ -297,6 +312,7 @@ impl DistanceGrid {
             cell_start,
             candidates,
             volume_map,
+            mesh_report,
         })
     }
 }

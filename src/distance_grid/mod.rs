@@ -201,6 +201,8 @@ pub struct DistanceGrid {
     boxes: Vec<Aabb>,
     /// The boundary volume map for one support radius, if built ([`crate::volume_map`]).
     volume_map: Option<crate::volume_map::VolumeMap>,
+    /// The mesh report of `preprocess` (`MeshReport::to_json`), if recorded.
+    mesh_report: Option<String>,
 }
 
 impl DistanceGrid {
@@ -234,6 +236,16 @@ impl DistanceGrid {
     pub fn normals(&self) -> &Pseudonormals {
         &self.normals
     }
+    /// The mesh report recorded by `preprocess` (JSON, `crate::mesh::report::MeshReport`).
+    pub fn mesh_report(&self) -> Option<&str> {
+        self.mesh_report.as_deref()
+    }
+
+    /// Records the mesh report (JSON) in the grid (it is saved with it).
+    pub fn set_mesh_report(&mut self, json: String) {
+        self.mesh_report = Some(json);
+    }
+
     /// The boundary volume map, if the grid was built with one.
     pub fn volume_map(&self) -> Option<&crate::volume_map::VolumeMap> {
         self.volume_map.as_ref()

@@ -8,7 +8,7 @@ use super::{format_bytes, BuildOptions, DistanceGrid, GridError, GridParams};
 use crate::atomic_file::is_stdio;
 use crate::cli::{CliError, Context};
 use crate::geometry::Vec3;
-use crate::mesh::{load_obj, ObjOptions};
+use crate::mesh::{load_model, ObjOptions};
 use crate::progress::Progress;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
@@ -28,6 +28,8 @@ pub struct BuildConfig {
     pub band_given: bool,
     pub max_memory: u64,
     pub quiet: bool,
+    /// Refuse a mesh with any defect of the mesh report (docs/meshes.md).
+    pub strict: bool,
 }
 
 /// Builds and writes the grid; prints the parameters, progress and the one-line summary on
@@ -69,10 +71,23 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
             )));
         }
     }
-    let loaded = load_obj(&config.mesh, &config.obj)?;
+    // Loaded with its windings repaired; the report (topology, repair, closure, defects) costs
+    // milliseconds per 10 k faces.
+    let (loaded, analysis) = load_model(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
+    let report = analysis.report;
+    say(format!("preprocess: mesh: {report}"));
+    if config.strict && report.defect_count() > 0 {
+        return Err(CliError::bad_input(format!(
+            "{}: --strict: {} defects ({}); see docs/meshes.md",
+            config.mesh.display(),
+            report.defect_count(),
+            report.defects().join("; ")
+        )));
+    }
     let progress = Progress::new(100, "%", config.quiet);
     progress.set_message("building grid");
+    let report_json = report.to_json();
     let report = |done: u64, total: u64| progress.set_position(done * 100 / total.max(1));
     let options = BuildOptions {
         max_memory: config.max_memory,
@@ -80,6 +95,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
     };
     let (mut grid, _stats) = DistanceGrid::build(loaded.mesh, &config.params, &options)
         .with_context(|| format!("building the grid of {}", config.mesh.display()))?;
+    grid.set_mesh_report(report_json);
     let mut map_summary = String::new();
     if let Some(h) = config.support_radius {
         progress.set_message("building volume map");
