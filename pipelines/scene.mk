@@ -5,7 +5,9 @@
 #
 #   SCENE        the scene file (simulation parameters: physics, time, fluid, collision)
 #   MESH         the obstacle mesh (OBJ)
-#   GRID_PARAMS  a make fragment setting GRID_CELL_SIZE, GRID_BAND, MESH_UP_AXIS, MESH_SCALE
+#   GRID_PARAMS  a make fragment setting GRID_CELL_SIZE, GRID_BAND, MESH_UP_AXIS, MESH_SCALE,
+#                and, for a scene with collision.method = "volume-map", GRID_SUPPORT_RADIUS (the
+#                scene's h: the grid then holds the boundary volume map for it) and FLUID_SIDE
 #   OUT          where artifacts go
 #   BIN          where the binaries are (default target/release; `make build` makes them)
 #
@@ -31,7 +33,8 @@ dae: $(DAE)/.complete
 $(GRID): $(MESH) $(GRID_PARAMS)
 	@mkdir -p $(OUT)
 	$(BIN)/preprocess $(MESH) -o $@ --cell-size $(GRID_CELL_SIZE) --band $(GRID_BAND) \
-	  --up-axis $(MESH_UP_AXIS) --scale $(MESH_SCALE)
+	  --up-axis $(MESH_UP_AXIS) --scale $(MESH_SCALE) \
+	  $(if $(GRID_SUPPORT_RADIUS),--support-radius $(GRID_SUPPORT_RADIUS) --fluid-side $(FLUID_SIDE))
 
 # Each stage's directory gets a dot-file stamp once it is complete (pyarrow and the later stages
 # ignore dot-files); a failed run removes it first, so Make retries.

@@ -18,6 +18,7 @@ pub mod distance_grid;
 pub mod eos;
 pub mod export;
 pub mod frames;
+pub mod gauges;
 pub mod geometry;
 pub mod kernels;
 pub mod marching_cubes;

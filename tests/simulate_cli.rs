@@ -256,10 +256,21 @@ fn resume_after_kill_gives_the_same_bytes_with_volume_map_walls() {
     let sb = Sandbox::new();
     let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
         t.replace("method = \"distance\"", "method = \"volume-map\"")
+            + "\n[[gauge]]\nname = \"p\"\nkind = \"pressure\"\nposition = [0.4, 0.05, 0.02]\n\
+               \n[[gauge]]\nname = \"level\"\nkind = \"level\"\nposition = [0.2, 0.05]\n"
     });
     common::tank_grid_with_volume_map(&sb, "small_tank.obj", 0.04, "mapped.grid");
     let g = sb.path("mapped.grid");
     resume_after_kill(&sb, &scene, &g);
+    // The gauges' and loads' histories continue through the checkpoint: the same bytes too.
+    for name in ["_gauges.parquet", "_loads.parquet"] {
+        let (a, b) = (
+            sb.path("reference").join(name),
+            sb.path("killed").join(name),
+        );
+        assert!(a.exists(), "{name} not written");
+        assert!(common::same_bytes(&a, &b), "{name} differs after --resume");
+    }
 }
 
 /// The same with an inviscid fluid, where the recomputed accelerations are exact: the kill,

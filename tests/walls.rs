@@ -64,6 +64,10 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
     volume_map_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
         t.replace("duration = 1.5", "duration = 2.5")
             .replace("fps = 10", "fps = 20")
+            + "\n[output]\ngauge_rate = 100\n\n[[gauge]]\nname = \"middle\"\nkind = \"pressure\"\n\
+               position = [0.1, 0.1, 0.2]\n\n[[gauge]]\nname = \"wall\"\nkind = \"pressure\"\n\
+               position = [0.0, 0.1, 0.1]\n\n[[gauge]]\nname = \"depth\"\nkind = \"level\"\n\
+               position = [0.1, 0.1]\n"
     });
     let (s, h, rho0) = (0.02, 0.04, 1000.0);
     tank_grid_with_volume_map(&sb, "column_tank.obj", 0.04, "tank.grid");
@@ -169,6 +173,67 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
         "wall layers off by {:.2} % of ρ g H",
         100.0 * worst.1
     );
+
+    // The gauges over the same second (100 Hz): the pressure in the middle and on the side
+    // wall's face (where the kernel holds half a ball of water) against ρ g (H − z), the level
+    // against the surface, within the same 1.5 % of ρ g H (and 1.5 % of H); and the floor's
+    // load (the force on the model, _loads.parquet) against the column's weight.
+    let gauges = means_from(&sb.path("out").join("_gauges.parquet"), 1.5);
+    for (name, z) in [("middle", 0.2), ("wall", 0.1)] {
+        let expected = rho0 * G * (surface - z);
+        let error = (gauges[name] - expected) / rho_g_h;
+        eprintln!(
+            "gauge {name}: {:.1} Pa, ρ g (H − z) {expected:.1} Pa",
+            gauges[name]
+        );
+        assert!(
+            error.abs() < 0.015,
+            "gauge {name} off by {:.2} % of ρ g H",
+            100.0 * error
+        );
+    }
+    eprintln!(
+        "gauge depth: {:.4} m, surface {surface:.4} m",
+        gauges["depth"]
+    );
+    assert!((gauges["depth"] - surface).abs() < 0.015 * surface);
+    let weight = 2000.0 * scene_mass(&sb.path("out")) * G;
+    // One object: one row per frame.
+    let fz = means_from(&sb.path("out").join("_loads.parquet"), 1.5)["fz"];
+    eprintln!("load on the tank: {fz:.2} N, weight {weight:.2} N");
+    // The floor carries the weight: measured to 0.1 % after settling; 1 % allows the slosh.
+    assert!(
+        (-fz - weight).abs() < 0.01 * weight,
+        "load {fz} N, weight {weight} N"
+    );
+}
+
+/// The mean over rows with `time ≥ from` of every f64 column of a Parquet file.
+fn means_from(path: &std::path::Path, from: f64) -> std::collections::HashMap<String, f64> {
+    let columns = common::f64_columns(path);
+    let late: Vec<bool> = columns["time"].iter().map(|&t| t >= from - 1e-9).collect();
+    let count = late.iter().filter(|&&l| l).count() as f64;
+    columns
+        .into_iter()
+        .map(|(name, values)| {
+            let sum: f64 = values
+                .iter()
+                .zip(&late)
+                .filter(|(_, &l)| l)
+                .map(|(v, _)| v)
+                .sum();
+            (name, sum / count)
+        })
+        .collect()
+}
+
+/// The particle mass the run used (its scene in a frame's metadata).
+fn scene_mass(out: &std::path::Path) -> f64 {
+    let frame = floodsph::frames::read_frame(frame_path(out, 0), Some(0)).unwrap();
+    Scene::from_json(&frame.metadata.scene_json.unwrap())
+        .unwrap()
+        .physics
+        .particle_mass
 }
 
 /// The small dam break of `small_dam.toml` with the volume-map walls: every particle in the

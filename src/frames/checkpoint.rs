@@ -7,7 +7,8 @@
 //! solver carries between steps (last dt, ...) as an opaque blob it encodes itself.
 //!
 //! File `OUT/_checkpoint.bin` (the underscore hides it from pyarrow), written atomically after
-//! each frame. Little-endian layout, version 1:
+//! each frame. Little-endian layout, version 2 (the driver's blob: accelerations, then the gauges'
+//! and loads' histories):
 //!
 //! ```text
 //! magic "FSPHCKPT" | version u32 | scene hash [32] | frame u32 | time f64 | step u64
@@ -30,7 +31,7 @@ use crate::scene::{Scene, SceneHash};
 pub const CHECKPOINT_FILE: &str = "_checkpoint.bin";
 
 const MAGIC: &[u8; 8] = b"FSPHCKPT";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 const CHECKSUM_LEN: usize = 32;
 
 /// The state of a run after frame `frame` was written.

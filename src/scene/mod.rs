@@ -39,6 +39,7 @@ use std::path::{Path, PathBuf};
 
 use crate::collision::FluidSide;
 use crate::eos::EquationOfState;
+use crate::gauges::Gauge;
 use crate::geometry::Vec3;
 use crate::mesh::UpAxis;
 use crate::solver::{DensityModel, NeighbourMethod, SurfaceTension, TimeStepping};
@@ -71,6 +72,8 @@ pub struct Scene {
     pub collision: Option<Collision>,
     pub neighbour_search: NeighbourMethod,
     pub output: Output,
+    /// Sampled during the run into `OUT/_gauges.parquet` (`crate::gauges`).
+    pub gauges: Vec<Gauge>,
     /// The directory relative paths of the file are resolved against (not part of the JSON or
     /// the hash: moving a scene with its mesh does not change what is simulated).
     #[serde(skip)]
@@ -260,12 +263,15 @@ impl Column {
 pub struct Output {
     /// In [`Column::ALL`] order; always holds [`Column::REQUIRED`].
     pub columns: Vec<Column>,
+    /// Gauge samples per second (Hz); `None`: every solver step.
+    pub gauge_rate: Option<f64>,
 }
 
 impl Default for Output {
     fn default() -> Self {
         Output {
             columns: Column::ALL.to_vec(),
+            gauge_rate: None,
         }
     }
 }

@@ -39,6 +39,16 @@ pub(crate) struct SceneFile {
     pub neighbour_search: NeighbourSearchFile,
     #[serde(default)]
     pub output: OutputFile,
+    #[serde(default)]
+    pub gauge: Vec<GaugeFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct GaugeFile {
+    pub name: String,
+    pub kind: crate::gauges::GaugeKind,
+    pub position: Vec<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -146,4 +156,5 @@ pub(crate) struct NeighbourSearchFile {
 #[serde(deny_unknown_fields)]
 pub(crate) struct OutputFile {
     pub columns: Option<Vec<Column>>,
+    pub gauge_rate: Option<f64>,
 }

@@ -30,6 +30,7 @@ use super::{
     Output, Physics, Scene, SceneError, MAX_FRAMES,
 };
 use crate::eos::EquationOfState;
+use crate::gauges::{Gauge, GaugeKind};
 use crate::mesh::UpAxis;
 use crate::solver::{
     particle_mass_for_spacing, DensityModel, NeighbourMethod, SurfaceTension, TimeStepping,
@@ -101,6 +102,9 @@ fn choices(key: &str) -> Option<&'static str> {
         "physics.density" => "`summation`, `continuity`",
         "physics.gradient_correction" => "`none`, `lattice`, `kernel`",
         "neighbour_search.method" => "`cell-index`, `hash`, `grid`, `all-pairs`",
+        _ if key.starts_with("gauge") && key.ends_with(".kind") => {
+            "`pressure`, `velocity`, `level`"
+        }
         _ if key.starts_with("output.columns") => {
             "`frame`, `time`, `id`, `x`, `y`, `z`, `vx`, `vy`, `vz`, `density`, `pressure`"
         }
@@ -277,7 +281,12 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
         }
     };
 
-    let output = resolve_output(raw.output.columns, check)?;
+    let mut output = resolve_output(raw.output.columns, check)?;
+    output.gauge_rate = match raw.output.gauge_rate {
+        Some(rate) => Some(check.positive("output.gauge_rate", rate, "Hz")?),
+        None => None,
+    };
+    let gauges = resolve_gauges(raw.gauge, check, &domain)?;
 
     let scene = Scene {
         duration,
@@ -294,6 +303,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
             .method
             .unwrap_or(NeighbourMethod::CellIndex),
         output,
+        gauges,
         directory,
     };
     for (index, _) in scene.fluid.iter().enumerate() {
@@ -626,6 +636,70 @@ fn resolve_model(raw: ModelFile, check: &Checker<'_>, directory: &Path) -> Resul
     })
 }
 
+fn resolve_gauges(
+    raw: Vec<super::schema::GaugeFile>,
+    check: &Checker<'_>,
+    domain: &Aabb,
+) -> Result<Vec<Gauge>> {
+    let mut gauges: Vec<Gauge> = Vec::with_capacity(raw.len());
+    for (index, g) in raw.into_iter().enumerate() {
+        let key = |field: &str| format!("gauge[{index}].{field}");
+        let valid_name = !g.name.is_empty()
+            && g.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if !valid_name || g.name == "time" {
+            return Err(check.fail(
+                &key("name"),
+                format!(
+                    "`{}`: expected a column name of letters, digits, `_` or `-`, not `time`",
+                    g.name
+                ),
+            ));
+        }
+        if let Some(other) = gauges.iter().position(|o| o.name == g.name) {
+            return Err(check.fail(
+                &key("name"),
+                format!("`{}` is also the name of gauge[{other}]", g.name),
+            ));
+        }
+        let expected = match g.kind {
+            GaugeKind::Level => 2,
+            GaugeKind::Pressure | GaugeKind::Velocity => 3,
+        };
+        if g.position.len() != expected || !g.position.iter().all(|v| v.is_finite()) {
+            return Err(check.fail(
+                &key("position"),
+                format!(
+                    "expected {} finite numbers ({}), got {:?}",
+                    expected,
+                    if expected == 2 {
+                        "[x, y] of the vertical"
+                    } else {
+                        "[x, y, z]"
+                    },
+                    g.position
+                ),
+            ));
+        }
+        if (0..expected).any(|a| g.position[a] < domain.min[a] || g.position[a] > domain.max[a]) {
+            return Err(check.fail(
+                &key("position"),
+                format!(
+                    "{:?} is outside the domain {:?}..{:?}",
+                    g.position, domain.min, domain.max
+                ),
+            ));
+        }
+        gauges.push(Gauge {
+            name: g.name,
+            kind: g.kind,
+            position: g.position,
+        });
+    }
+    Ok(gauges)
+}
+
 fn resolve_output(columns: Option<Vec<Column>>, check: &Checker<'_>) -> Result<Output> {
     let Some(listed) = columns else {
         return Ok(Output::default());
@@ -654,5 +728,8 @@ fn resolve_output(columns: Option<Vec<Column>>, check: &Checker<'_>) -> Result<O
             "vx, vy, vz are written together: list all three or none",
         ));
     }
-    Ok(Output { columns: sorted })
+    Ok(Output {
+        columns: sorted,
+        gauge_rate: None,
+    })
 }

@@ -24,6 +24,7 @@ use crate::cli::{Classify, ExitKind};
 use crate::collision::CollisionError;
 use crate::distance_grid::GridError;
 use crate::frames::{Checkpoint, CheckpointRef, FrameWriter, FramesError};
+use crate::gauges::{self, GaugeRecorder, LoadRecorder};
 use crate::geometry::Vec3;
 use crate::mesh::MeshError;
 use crate::particles::Particles;
@@ -180,11 +181,28 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     .map_err(SimulationError::Solver)?;
     let stepping = scene.time_stepping;
     let speed_limit = scene.physics.equation_of_state.speed_of_sound();
+    let bed = setup::gauge_bed(scene, obstacle.as_ref())?;
+    let mut gauges = GaugeRecorder::new(
+        &scene.gauges,
+        scene.output.gauge_rate,
+        bed.as_ref(),
+        scene.domain.min[2],
+        scene.physics.support_radius,
+        scene.physics.particle_mass,
+    );
+    // Loads exist where the walls are part of the sums.
+    let mut loads = collider.walls().map(|_| {
+        LoadRecorder::new(
+            obstacle
+                .as_ref()
+                .map_or_else(Vec::new, |o| o.objects.clone()),
+        )
+    });
 
-    let mut restored_accelerations = None;
+    let mut restored = None;
     let (mut particles, mut clock) = if options.resume {
         let checkpoint = Checkpoint::load(&options.output, scene)?;
-        restored_accelerations = Some(decode_vectors(&checkpoint.solver_state));
+        restored = Some(decode_state(&checkpoint.solver_state));
         let clock = Clock {
             frame: checkpoint.frame,
             time: checkpoint.time,
@@ -240,8 +258,13 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         writer.set_model_mesh_hash(hash.to_hex().to_string());
     }
     clock.removed += first.removed as u64;
-    if let Some(accelerations) = &restored_accelerations {
-        if !solver.restore_accelerations(accelerations) {
+    if let Some(state) = restored {
+        let fits = state.is_some_and(|(accelerations, gauge_rows, load_rows)| {
+            solver.restore_accelerations(&accelerations)
+                && gauges.restore(gauge_rows)
+                && loads.as_mut().is_none_or(|l| l.restore(load_rows))
+        });
+        if !fits {
             return Err(SimulationError::Frames(FramesError::Checkpoint {
                 path: Checkpoint::path(&options.output),
                 message: "its solver state does not match its particles: delete the output \
@@ -249,21 +272,38 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
                     .into(),
             }));
         }
+    } else {
+        gauges.record(clock.time, &particles);
     }
-    let mut record = |clock: &Clock, particles: &Particles, solver: &Solver| {
+    let mut record = |clock: &Clock,
+                      particles: &Particles,
+                      solver: &Solver,
+                      gauges: &GaugeRecorder,
+                      loads: &mut Option<LoadRecorder>| {
+        if let Some(loads) = loads {
+            loads.record(clock.frame, clock.time, solver.wall_loads());
+        }
         writer.write_frame(clock.frame, clock.time, particles)?;
+        let histories = (gauges.rows(), loads.as_ref().map_or(&[][..], |l| l.rows()));
         save_checkpoint(
             &options.output,
             scene,
             clock,
             particles,
-            solver,
+            (solver, histories),
             &mut state_buffer,
         )
     };
     if !options.resume {
-        record(&clock, &particles, &solver)?;
+        record(&clock, &particles, &solver, &gauges, &mut loads)?;
     }
+    let write_histories = |gauges: &GaugeRecorder, loads: &Option<LoadRecorder>| {
+        gauges::files::write_gauges(&options.output, scene, gauges)?;
+        if let Some(loads) = loads {
+            gauges::files::write_loads(&options.output, scene, loads)?;
+        }
+        Ok::<(), FramesError>(())
+    };
 
     let last_frame = scene.frame_count() - 1;
     let progress = Progress::new(last_frame as u64, "frames", options.quiet);
@@ -285,6 +325,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             particle_steps += particles.len() as u64;
             max_compression = max_compression.max(last.max_compression);
             if let Some(reason) = blow_up(&last, speed_limit) {
+                write_histories(&gauges, &loads)?;
                 return Err(SimulationError::BlowUp {
                     frame: clock.frame + 1,
                     time: clock.time,
@@ -294,12 +335,13 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
                     hint: blow_up_hint(&stepping),
                 });
             }
+            gauges.record(clock.time, &particles);
             if lands {
                 break;
             }
         }
         clock.frame += 1;
-        record(&clock, &particles, &solver)?;
+        record(&clock, &particles, &solver, &gauges, &mut loads)?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
@@ -308,6 +350,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             particles.len()
         ));
     }
+    write_histories(&gauges, &loads)?;
     let summary = RunSummary {
         particles_initial,
         particles_final: particles.len(),
@@ -356,20 +399,28 @@ pub fn blow_up(stats: &StepStats, speed_limit: f64) -> Option<String> {
 }
 
 /// Writes the checkpoint of the state after a frame: the particles in the solver's memory order
-/// and, as the solver state, its accelerations (f64 little-endian), which a resumed run puts
-/// back instead of recomputing them.
+/// and, as the solver state, its accelerations, then the gauges' and loads' histories (each as
+/// a `u64` count of f64 values, then the values, little-endian), which a resumed run puts back.
 fn save_checkpoint(
     dir: &Path,
     scene: &Scene,
     clock: &Clock,
     particles: &Particles,
-    solver: &Solver,
+    (solver, (gauge_rows, load_rows)): (&Solver, (&[f64], &[f64])),
     buffer: &mut Vec<u8>,
 ) -> Result<(), SimulationError> {
     buffer.clear();
-    for a in solver.accelerations() {
+    let accelerations = solver.accelerations();
+    buffer.extend_from_slice(&(3 * accelerations.len() as u64).to_le_bytes());
+    for a in accelerations {
         for c in a.iter() {
             buffer.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for rows in [gauge_rows, load_rows] {
+        buffer.extend_from_slice(&(rows.len() as u64).to_le_bytes());
+        for v in rows {
+            buffer.extend_from_slice(&v.to_le_bytes());
         }
     }
     CheckpointRef {
@@ -385,17 +436,33 @@ fn save_checkpoint(
     Ok(())
 }
 
-/// The vectors [`save_checkpoint`] encoded (a trailing partial vector is ignored: the count
-/// check against the particles then refuses the checkpoint).
-fn decode_vectors(bytes: &[u8]) -> Vec<Vec3> {
-    bytes
-        .chunks_exact(24)
-        .map(|v| {
-            let c =
-                |i: usize| f64::from_le_bytes(v[8 * i..8 * i + 8].try_into().unwrap_or_default());
-            Vec3::new(c(0), c(1), c(2))
-        })
-        .collect()
+/// What [`save_checkpoint`] encoded: accelerations, gauge and load histories (`None` if the
+/// bytes are not three whole arrays; the caller refuses the checkpoint).
+fn decode_state(bytes: &[u8]) -> Option<(Vec<Vec3>, Vec<f64>, Vec<f64>)> {
+    let mut at = 0;
+    let mut array = || -> Option<Vec<f64>> {
+        let count = u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?) as usize;
+        at += 8;
+        let end = at.checked_add(count.checked_mul(8)?)?;
+        let values = bytes
+            .get(at..end)?
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default()))
+            .collect();
+        at = end;
+        Some(values)
+    };
+    let flat = array()?;
+    let gauges = array()?;
+    let loads = array()?;
+    if at != bytes.len() || flat.len() % 3 != 0 {
+        return None;
+    }
+    let accelerations = flat
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect();
+    Some((accelerations, gauges, loads))
 }
 
 #[cfg(test)]

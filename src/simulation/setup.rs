@@ -96,6 +96,9 @@ pub fn initial_densities(scene: &Scene, positions: &[Vec3]) -> Vec<f64> {
 /// check, the distance method, surface fitting later), the mesh feeds the intersection method.
 pub struct Obstacle {
     pub grid: DistanceGrid,
+    /// The names of the model's objects (OBJ `o`/`g`, glTF meshes, STL solids) and each face's.
+    pub objects: Vec<String>,
+    pub face_object: Vec<u32>,
     pub side: FluidSide,
     pub method: CollisionMethod,
     pub collision: scene::Collision,
@@ -160,6 +163,8 @@ pub fn load_obstacle(
     }
     Ok(Some(Obstacle {
         grid,
+        objects: loaded.objects.clone(),
+        face_object: loaded.face_object.clone(),
         side: model.fluid_side,
         method: collision.method,
         collision: *collision,
@@ -238,8 +243,8 @@ pub fn collider<'a>(
                     map,
                     obstacle.side,
                     collision.friction,
-                    &[],
-                    1,
+                    &obstacle.face_object,
+                    obstacle.objects.len(),
                 )
                 .map_err(SimulationError::Collision)?,
             )
@@ -266,6 +271,24 @@ pub fn collider<'a>(
             )
         }
     })
+}
+
+/// The model as a BVH, for the beds under the scene's level gauges (`None` without a model or a
+/// level gauge).
+pub fn gauge_bed(
+    scene: &Scene,
+    obstacle: Option<&Obstacle>,
+) -> Result<Option<Bvh>, SimulationError> {
+    let levels = scene
+        .gauges
+        .iter()
+        .any(|g| g.kind == crate::gauges::GaugeKind::Level);
+    match obstacle {
+        Some(o) if levels => Bvh::build(o.grid.vertices(), o.grid.triangles())
+            .map(Some)
+            .map_err(|e| SimulationError::Collision(e.into())),
+        _ => Ok(None),
+    }
 }
 
 /// How many of `positions` lie on the model's side of its surface (inside a building, under
