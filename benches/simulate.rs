@@ -63,18 +63,34 @@ fn timed(command: &mut Command) -> Timed {
 }
 
 fn preprocess(mesh: &Path, up: &str, cell: f64, band: f64, out: &Path) -> Timed {
-    timed(Command::new(PREPROCESS).args([
-        mesh.to_str().unwrap(),
-        "-q",
-        "--up-axis",
-        up,
-        "--cell-size",
-        &cell.to_string(),
-        "--band",
-        &band.to_string(),
-        "-o",
-        out.to_str().unwrap(),
-    ]))
+    preprocess_with(mesh, up, cell, band, out, &[])
+}
+
+/// `preprocess` with `extra` arguments (the volume map's `--support-radius`, `--fluid-side`).
+fn preprocess_with(
+    mesh: &Path,
+    up: &str,
+    cell: f64,
+    band: f64,
+    out: &Path,
+    extra: &[&str],
+) -> Timed {
+    timed(
+        Command::new(PREPROCESS)
+            .args([
+                mesh.to_str().unwrap(),
+                "-q",
+                "--up-axis",
+                up,
+                "--cell-size",
+                &cell.to_string(),
+                "--band",
+                &band.to_string(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .args(extra),
+    )
 }
 
 /// Figures parsed from `simulate`'s summary line.
@@ -152,6 +168,18 @@ enum Mode {
     Smoke,
 }
 
+/// The simulated time of a Table 1 run: the cuboid runs cover the collapse and the wall impact,
+/// the city runs the release.
+fn run_duration(scene: &str, mode: Mode) -> f64 {
+    match (scene, mode) {
+        ("cuboid", Mode::Full) => 0.5,
+        ("cuboid", Mode::Quick) => 0.2,
+        (_, Mode::Full) => 1.0,
+        (_, Mode::Quick) => 0.4,
+        (_, Mode::Smoke) => 0.04,
+    }
+}
+
 fn table1(dir: &Path, mode: Mode) {
     println!("\nTable 1 (paper: Intel P9400 2.4 GHz, mostly one core)");
     println!(
@@ -168,14 +196,7 @@ fn table1(dir: &Path, mode: Mode) {
             row.grid_band,
             &grid,
         ));
-        // The cuboid runs cover the collapse and the wall impact, the city runs the release.
-        let duration = match (row.name, mode) {
-            ("cuboid", Mode::Full) => 0.5,
-            ("cuboid", Mode::Quick) => 0.2,
-            (_, Mode::Full) => 1.0,
-            (_, Mode::Quick) => 0.4,
-            (_, Mode::Smoke) => 0.04,
-        };
+        let duration = run_duration(row.name, mode);
         for (m, method) in table1::METHODS.iter().enumerate() {
             let scene = scene_variant(
                 dir,
@@ -202,6 +223,79 @@ fn table1(dir: &Path, mode: Mode) {
         println!(
             "| precomputation | | {} grid (cell {} m, band {} m) | | {:.2} s wall, {:.2} s CPU | | paper {} | |",
             row.name, row.grid_cell, row.grid_band, t.wall, t.user, row.paper_precomputation
+        );
+    }
+}
+
+/// The cost of the volume-map walls against the paper's distance method (issue 10's targets:
+/// a step at most 1.2×, the grid build at most 2×), on the Table 1 scenes with their own
+/// support radius `h` (the band). Both runs from rest over the same simulated time; the step
+/// counts differ a little (the continuity density changes the adaptive step), so the figure
+/// is the time per step. The smoke run (`cargo test`) does the cuboid only.
+fn walls(dir: &Path, mode: Mode) {
+    println!(
+        "\nWalls: the volume-map model against the distance method (time per step; grid build)"
+    );
+    println!(
+        "| scene | particles | distance: steps, ms/step wall, CPU | volume-map: steps, ms/step wall, CPU | ratio wall, CPU (target ≤ 1.2) |"
+    );
+    println!("|---|---|---|---|---|");
+    let mut builds = Vec::new();
+    let rows = if mode == Mode::Smoke { 1 } else { 2 };
+    for row in &table1::TABLE1[..rows] {
+        let mesh = repo().join(row.mesh);
+        let (cell, h) = (row.grid_cell, row.grid_band);
+        let plain = dir.join(format!("{}_plain.grid", row.name));
+        let mapped = dir.join(format!("{}_map.grid", row.name));
+        let t_plain = preprocess(&mesh, row.up_axis, cell, h, &plain);
+        let h_text = h.to_string();
+        let map_args = ["--support-radius", &h_text, "--fluid-side", row.fluid_side];
+        let t_map = preprocess_with(&mesh, row.up_axis, cell, h, &mapped, &map_args);
+        let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len()) as f64 / 1048576.0;
+        builds.push((row.name, t_plain, t_map, size(&plain), size(&mapped)));
+        let duration = run_duration(row.name, mode);
+        let run = |method: &str, grid: &Path| {
+            let scene = scene_variant(
+                dir,
+                row.scene,
+                row.mesh,
+                &row.edits(duration, method),
+                &format!("{}_walls_{method}.toml", row.name),
+            );
+            simulate(
+                &scene,
+                grid,
+                &dir.join(format!("{}_walls_{method}", row.name)),
+            )
+        };
+        let (td, sd) = run("distance", &plain);
+        let (tv, sv) = run("volume-map", &mapped);
+        let per_step = |t: f64, s: &Summary| 1e3 * t / s.steps.max(1) as f64;
+        let (dw, du) = (per_step(td.wall, &sd), per_step(td.user, &sd));
+        let (vw, vu) = (per_step(tv.wall, &sv), per_step(tv.user, &sv));
+        println!(
+            "| {} | {} | {}, {dw:.2}, {du:.2} | {}, {vw:.2}, {vu:.2} | {:.2}, {:.2} |",
+            row.name,
+            sd.particles,
+            sd.steps,
+            sv.steps,
+            vw / dw,
+            vu / du.max(1e-9)
+        );
+    }
+    println!(
+        "\n| grid | without the map: wall s, CPU s, MiB | with the map: wall s, CPU s, MiB | ratio wall, CPU (target ≤ 2) |"
+    );
+    println!("|---|---|---|---|");
+    for (name, a, b, size_a, size_b) in builds {
+        println!(
+            "| {name} | {:.2}, {:.2}, {size_a:.1} | {:.2}, {:.2}, {size_b:.1} | {:.2}, {:.2} |",
+            a.wall,
+            a.user,
+            b.wall,
+            b.user,
+            b.wall / a.wall,
+            b.user / a.user.max(1e-9)
         );
     }
 }
@@ -253,6 +347,7 @@ fn main() {
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into())
     );
     table1(dir.path(), mode);
+    walls(dir.path(), mode);
     if mode == Mode::Quick {
         return;
     }

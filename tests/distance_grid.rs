@@ -394,11 +394,11 @@ fn file_round_trip_and_refusals() {
     magic[0] = b'X';
     damaged("foreign.grid", &magic, "bad magic");
     let mut version = bytes.clone();
-    version[8..12].copy_from_slice(&3u32.to_le_bytes());
+    version[8..12].copy_from_slice(&2u32.to_le_bytes());
     damaged(
         "version.grid",
         &version,
-        "grid format version 2 expected, found 3",
+        "grid format version 3 expected, found 2",
     );
     let mut longer = bytes.clone();
     longer.extend_from_slice(b"junk");

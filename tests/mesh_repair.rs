@@ -2,28 +2,15 @@
 //! models have (issue 16): flipped faces, overlapping and touching closed shells, a hole,
 //! duplicated faces. Each box case also checks the fast inside test against brute force.
 
+mod common;
+
+use common::{boxes, SplitMix64};
 use floodsph::geometry::{distance_squared_to_triangle, FaceId, Vec3};
 use floodsph::mesh::generate::box_mesh;
 use floodsph::mesh::report::{analyse, MeshReport, Overlap};
 use floodsph::mesh::winding::WindingTree;
 use floodsph::mesh::{load_mesh, LoadedMesh, ObjOptions, TriMesh, UpAxis};
 use std::path::PathBuf;
-
-/// SplitMix64, as in examples/generate_city.rs: the same selection on every platform.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn city() -> LoadedMesh {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/city/city.obj");
@@ -188,19 +175,6 @@ fn inside_agrees_with_brute_force(loaded: &LoadedMesh, count: usize, tie: f64) -
     }
     eprintln!("{count} points: max |fast − brute force| = {max_error:.2e}, {excluded} excluded");
     excluded
-}
-
-/// A mesh of several boxes in one object.
-fn boxes(parts: &[TriMesh]) -> LoadedMesh {
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
-    for part in parts {
-        let base = vertices.len() as u32;
-        vertices.extend_from_slice(&part.vertices);
-        triangles.extend(part.triangles.iter().map(|t| t.map(|i| i + base)));
-    }
-    let (mesh, _) = TriMesh::from_triangles(&vertices, &triangles).unwrap();
-    LoadedMesh::from_mesh(mesh, "boxes")
 }
 
 #[test]

@@ -368,3 +368,53 @@ fn grids_and_scenes_that_do_not_fit_are_refused() {
             "only used by method = \"volume-map\"",
         ]);
 }
+
+/// The bundled volume-map scene (scenes/box/dam_break_walls.toml) through its pipeline's
+/// grid parameters (scenes/box/grid.mk: the map for the scene's h, water inside), shortened to
+/// 0.1 s: Make builds the grid with the map, `simulate` accepts it, and the water stays in the
+/// tank.
+#[test]
+fn the_bundled_walls_scene_runs_on_its_pipelines_grid() {
+    let sb = Sandbox::new();
+    let repo = common::repo();
+    let text = std::fs::read_to_string(repo.join("scenes/box/dam_break_walls.toml"))
+        .unwrap()
+        .replace("duration = 2.0", "duration = 0.1")
+        .replace(
+            "mesh = \"box.obj\"",
+            &format!("mesh = \"{}\"", repo.join("scenes/box/box.obj").display()),
+        );
+    sb.write("walls.toml", text);
+    let bin = std::path::Path::new(SIMULATE).parent().unwrap();
+    let mut command = std::process::Command::new("make");
+    command
+        .current_dir(sb.dir.path())
+        .arg("-f")
+        .arg(repo.join("pipelines/scene.mk"))
+        .arg(format!("BIN={}", bin.display()))
+        .arg("SCENE=walls.toml")
+        .arg(format!(
+            "MESH={}",
+            repo.join("scenes/box/box.obj").display()
+        ))
+        .arg(format!(
+            "GRID_PARAMS={}",
+            repo.join("scenes/box/grid.mk").display()
+        ))
+        .args(["OUT=out", "frames"]);
+    common::run_command(command, None).ok();
+    let frames = read_frames(&sb.path("out/frames"));
+    assert_eq!(frames.len(), 3);
+    let tank = |p: &[f32; 3]| {
+        let tolerance = 4.0 * f32::EPSILON * 1.2;
+        (0..3).all(|k| p[k] >= -tolerance && p[k] <= [1.2, 0.3, 0.6][k] + tolerance)
+    };
+    for frame in &frames {
+        assert_eq!(frame.position.len(), 5625, "frame {}", frame.frame);
+        assert!(
+            frame.position.iter().all(tank),
+            "frame {}: a particle out of the tank",
+            frame.frame
+        );
+    }
+}

@@ -21,6 +21,9 @@ pub struct Table1Scene {
     /// Nearest-face grid cell and band, m (the band is the collision distance `d = h`).
     pub grid_cell: f64,
     pub grid_band: f64,
+    /// The side of the model the water is on, as `preprocess --fluid-side` spells it (for a
+    /// grid with the boundary volume map of the scene's support radius `h` = the band).
+    pub fluid_side: &'static str,
     /// The scene's `duration = ...` line, replaced to shorten a run.
     pub duration_line: &'static str,
     /// The scene's `method = ...` line, replaced to choose the method.
@@ -52,6 +55,7 @@ pub const TABLE1: [Table1Scene; 2] = [
         up_axis: "y",
         grid_cell: 0.02,
         grid_band: 0.04,
+        fluid_side: "inside",
         duration_line: "duration = 2.0",
         method_line: "method = \"distance\"       # or \"intersection\"",
         paper_particles: 5510,
@@ -65,6 +69,7 @@ pub const TABLE1: [Table1Scene; 2] = [
         up_axis: "y",
         grid_cell: 0.65,
         grid_band: 1.3,
+        fluid_side: "outside",
         duration_line: "duration = 4.0",
         method_line: "method = \"distance\"       # or \"intersection\"",
         paper_particles: 8892,

@@ -271,6 +271,7 @@ pub fn build(
         boxes: face_data.boxes,
         volume_map: None,
         mesh_report: None,
+        winding_sign: None,
     };
     Ok((grid, stats))
 }

@@ -20,7 +20,7 @@ use std::path::Path;
 /// First 8 bytes of a grid file.
 pub const MAGIC: [u8; 8] = *b"FSPHGRID";
 /// The format version this build reads and writes.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// Bytes before the payload arrays.
 pub const HEADER_LEN: usize = 208;
 /// Offset of the first byte covered by the checksum.
@@ -53,8 +53,11 @@ impl DistanceGrid {
             faces: self.mesh.triangles.len() as u64,
             bricks: self.brick_keys.len() as u64,
             candidates: self.candidates.len() as u64,
-        }) + 16
+        }) + 32
             + self.mesh_report.as_ref().map_or(0, |r| r.len() as u64)
+            + self.winding_sign.as_ref().map_or(0, |s| {
+                8 * s.cells().len() as u64 + 72 * s.closure().len() as u64
+            })
             + self.volume_map.as_ref().map_or(0, map_layer_len)
     }
 
@@ -103,6 +106,14 @@ impl DistanceGrid {
         let report = self.mesh_report.as_deref().unwrap_or("").as_bytes();
         w.write_all(&(report.len() as u64).to_le_bytes())?;
         w.write_all(report)?;
+        let (cells, closure) = match &self.winding_sign {
+            Some(sign) => (sign.cells(), sign.closure()),
+            None => (&[][..], &[][..]),
+        };
+        w.write_all(&(cells.len() as u64).to_le_bytes())?;
+        write_chunked(w, &mut buffer, cells.iter().map(|c| c.to_le_bytes()))?;
+        w.write_all(&(closure.len() as u64).to_le_bytes())?;
+        write_f64s(w, &mut buffer, vec3s(closure.iter().flatten()))?;
         match &self.volume_map {
             None => w.write_all(&0u64.to_le_bytes())?,
             Some(map) => {
@@ -212,7 +223,7 @@ impl DistanceGrid {
         let Some(base_len) = checked_payload_len(&counts) else {
             return corrupt("array sizes");
         };
-        if brick as usize != BRICK || base_len.checked_add(16).is_none_or(|n| n > stated_payload) {
+        if brick as usize != BRICK || base_len.checked_add(32).is_none_or(|n| n > stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -248,8 +259,17 @@ impl DistanceGrid {
             .collect();
         let cell_start = data.u32s(nb * BRICK_CELLS + 1);
         let candidates = data.u32s(nc);
-        let report_len = data.u64();
-        let Some(after_report) = (stated_payload - base_len - 8).checked_sub(report_len) else {
+        // The layers after the cell table, each behind its length: the mesh report, the
+        // winding-number sign, the volume map.
+        let mut left = stated_payload - base_len;
+        let mut take_len = |unit: u64, data: &mut Reader| -> Option<u64> {
+            left = left.checked_sub(8)?;
+            let n = data.u64();
+            let bytes = n.checked_mul(unit)?;
+            left = left.checked_sub(bytes)?;
+            Some(n)
+        };
+        let Some(report_len) = take_len(1, &mut data) else {
             return corrupt("mesh report length");
         };
         let mesh_report = match report_len {
@@ -259,8 +279,29 @@ impl DistanceGrid {
                 Err(_) => return corrupt("mesh report"),
             },
         };
-        let layer_len = data.u64();
-        if Some(layer_len) != after_report.checked_sub(8) {
+        let Some(words) = take_len(8, &mut data) else {
+            return corrupt("winding sign length");
+        };
+        let cells: Vec<u64> = data
+            .take(8 * words as usize)
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let Some(closure_count) = take_len(72, &mut data) else {
+            return corrupt("closure length");
+        };
+        let closure_points = data.vec3s(3 * closure_count as usize);
+        let closure: Vec<[Vec3; 3]> = closure_points
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            .collect();
+        if words != 0 && words as usize != (nb * BRICK_CELLS).div_ceil(64) {
+            return corrupt("winding sign cells");
+        }
+        let Some(layer_len) = take_len(1, &mut data) else {
+            return corrupt("volume map length");
+        };
+        if left != 0 {
             return corrupt("volume map length");
         }
         let volume_map = if layer_len == 0 {
@@ -313,6 +354,12 @@ impl DistanceGrid {
             candidates,
             volume_map,
             mesh_report,
+            winding_sign: None,
+        })
+        .map(|mut grid| {
+            let layer = super::sign::WindingSign::new(&grid.mesh, cells, closure);
+            grid.set_winding_sign_layer(layer);
+            grid
         })
     }
 }

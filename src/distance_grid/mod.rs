@@ -20,6 +20,7 @@ pub mod build;
 pub mod file;
 pub mod normals;
 pub mod run;
+pub mod sign;
 
 pub use build::{BuildOptions, BuildStats};
 pub use normals::Pseudonormals;
@@ -203,6 +204,8 @@ pub struct DistanceGrid {
     volume_map: Option<crate::volume_map::VolumeMap>,
     /// The mesh report of `preprocess` (`MeshReport::to_json`), if recorded.
     mesh_report: Option<String>,
+    /// The winding-number sign near unreliable faces ([`sign`]), if any.
+    winding_sign: Option<sign::WindingSign>,
 }
 
 impl DistanceGrid {
@@ -244,6 +247,50 @@ impl DistanceGrid {
     /// Records the mesh report (JSON) in the grid (it is saved with it).
     pub fn set_mesh_report(&mut self, json: String) {
         self.mesh_report = Some(json);
+    }
+
+    /// Answers the sign with the winding number in the cells near the faces that `analysis`
+    /// (of this grid's mesh) finds unreliable (see [`sign::cells_near`]), with the analysis'
+    /// closure. Returns the number of such cells.
+    pub fn set_winding_sign(&mut self, analysis: &crate::mesh::report::MeshAnalysis) -> u64 {
+        let cells = sign::cells_near(self, analysis);
+        let closure = analysis.closure.triangles.clone();
+        self.winding_sign = sign::WindingSign::new(&self.mesh, cells, closure);
+        self.winding_sign.as_ref().map_or(0, |s| s.count())
+    }
+
+    /// The winding-number sign layer, if any cell has one.
+    pub fn winding_sign(&self) -> Option<&sign::WindingSign> {
+        self.winding_sign.as_ref()
+    }
+
+    pub(crate) fn set_winding_sign_layer(&mut self, layer: Option<sign::WindingSign>) {
+        self.winding_sign = layer;
+    }
+
+    /// `q` with the sign of the union's inside in a winding-number cell (`slot`): the distance
+    /// negated and the normal turned where the winding number disagrees with the pseudonormal.
+    fn signed(&self, slot: Option<usize>, p: &Vec3, mut q: SurfaceQuery) -> SurfaceQuery {
+        if let (Some(sign), Some(slot)) = (&self.winding_sign, slot) {
+            if sign.covers(slot) && q.distance > 0.0 {
+                let inside = sign.inside(p);
+                if inside != (q.signed_distance < 0.0) {
+                    q.signed_distance = -q.signed_distance;
+                    q.normal = -q.normal;
+                }
+            }
+        }
+        q
+    }
+
+    /// Whether `p` is behind the model's surface (inside the union of its solids), from its
+    /// nearest face among `near` (which must hold it), or the winding number in its cell.
+    pub fn inside_among(&self, p: &Vec3, near: &[u32]) -> bool {
+        let slot = self.cell_of(p).map(|(slot, _)| slot);
+        match self.nearest_among(p, near.iter().copied()) {
+            Some(q) => self.signed(slot, p, q).signed_distance < 0.0,
+            None => false,
+        }
     }
 
     /// The boundary volume map, if the grid was built with one.
@@ -357,6 +404,27 @@ impl DistanceGrid {
         &self.candidates[start..end]
     }
 
+    /// The box of cell slot `slot` (`slot < 512 · stored bricks`).
+    pub(crate) fn slot_box(&self, slot: usize) -> Aabb {
+        let nb = brick_dims(self.dims);
+        let key = self.brick_keys[slot / BRICK_CELLS];
+        let brick = [key % nb[0], (key / nb[0]) % nb[1], key / (nb[0] * nb[1])];
+        let local = slot % BRICK_CELLS;
+        let within = [
+            local % BRICK,
+            (local / BRICK) % BRICK,
+            local / (BRICK * BRICK),
+        ];
+        let s = self.params.cell_size;
+        let min = Vec3::from_fn(|k, _| {
+            self.origin[k] + s * (brick[k] as usize * BRICK + within[k]) as f64
+        });
+        Aabb {
+            min,
+            max: min + Vec3::repeat(s),
+        }
+    }
+
     /// Keys of the stored bricks, ascending (`(bz · nby + by) · nbx + bx`).
     pub(crate) fn brick_keys(&self) -> &[u64] {
         &self.brick_keys
@@ -392,7 +460,8 @@ impl DistanceGrid {
     /// The exact answer at `p` among all faces, ignoring the grid (for tests and benchmarks;
     /// O(faces)). Equal to [`DistanceGrid::query`] wherever that answers.
     pub fn query_exhaustive(&self, p: &Vec3) -> Option<SurfaceQuery> {
-        self.answer(p, 0..self.mesh.triangles.len() as u32)
+        let q = self.answer(p, 0..self.mesh.triangles.len() as u32)?;
+        Some(self.signed(self.cell_of(p).map(|(slot, _)| slot), p, q))
     }
 
     /// Nearest among `faces` (any order), as a query answer; `None` beyond the band.
@@ -455,8 +524,10 @@ impl DistanceGrid {
     /// The surface seen from `p`: exact, from the candidates of `p`'s cell; `None` when `p` is
     /// farther than the band from the surface (or outside the grid).
     pub fn query(&self, p: &Vec3) -> Option<SurfaceQuery> {
-        let faces = self.candidates_at(p)?;
-        self.answer(p, faces.iter().copied())
+        let (slot, _) = self.cell_of(p)?;
+        let faces = self.slot_candidates(slot);
+        let q = self.answer(p, faces.iter().copied())?;
+        Some(self.signed(Some(slot), p, q))
     }
 }
 

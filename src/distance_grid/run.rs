@@ -75,7 +75,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
     // milliseconds per 10 k faces.
     let (loaded, analysis) = load_model(&config.mesh, &config.obj)?;
     let faces = loaded.mesh.face_count();
-    let report = analysis.report;
+    let report = analysis.report.clone();
     say(format!("preprocess: mesh: {report}"));
     if config.strict && report.defect_count() > 0 {
         return Err(CliError::bad_input(format!(
@@ -96,6 +96,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
     let (mut grid, _stats) = DistanceGrid::build(loaded.mesh, &config.params, &options)
         .with_context(|| format!("building the grid of {}", config.mesh.display()))?;
     grid.set_mesh_report(report_json);
+    let winding_cells = grid.set_winding_sign(&analysis);
     let mut map_summary = String::new();
     if let Some(h) = config.support_radius {
         progress.set_message("building volume map");
@@ -125,7 +126,7 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
         .map(|m| m.len())
         .unwrap_or(0);
     progress.finish(format!(
-        "preprocess: {} -> {}: {faces} faces ({} degenerate skipped), {} cells stored in {} bricks, candidates per cell mean {:.2} max {}{map_summary}, file {}, memory {}, {:.2} s",
+        "preprocess: {} -> {}: {faces} faces ({} degenerate skipped), {} cells stored in {} bricks, candidates per cell mean {:.2} max {}, sign by winding number in {winding_cells} cells{map_summary}, file {}, memory {}, {:.2} s",
         config.mesh.display(),
         config.output.display(),
         loaded.degenerate_skipped,

@@ -142,9 +142,37 @@ pub struct MeshAnalysis {
     pub topology: Topology,
     pub closure: Closure,
     pub report: MeshReport,
+    /// Per face: near it the pseudonormal of the nearest feature may not give the inside of
+    /// the union of solids (see [`MeshAnalysis::unreliable_faces`]); holes aside.
+    pub unreliable: Vec<bool>,
+    /// The open boundary edges that the closure does not close (holes), with their face.
+    pub holes: Vec<HoleEdge>,
+    /// Per face: along the rim that the bounding-box closure closes.
+    pub rim: Vec<bool>,
+}
+
+/// An open boundary edge (a hole's rim, or a wall's bottom standing on the ground).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HoleEdge {
+    pub face: FaceId,
+    pub shell: u32,
+    pub ends: [Vec3; 2],
 }
 
 impl MeshAnalysis {
+    /// Faces near which the sign of the angle-weighted pseudonormal (Bærentzen & Aanæs 2005,
+    /// exact for a closed, consistently wound, non-intersecting surface) may differ from the
+    /// winding number's inside of the union: every face of a shell that overlaps or touches
+    /// another closed shell (its buried part is nearest to points inside the other), of a
+    /// shell that is non-orientable, undetermined or a duplicated face, and the faces along
+    /// non-manifold edges. The faces along holes ([`MeshAnalysis::holes`]) and the rim
+    /// ([`MeshAnalysis::rim`]) are added by the grid where they matter (`distance_grid::sign`). The faces along holes ([`MeshAnalysis::holes`]) are added by the
+    /// grid where the hole does not rest on another shell's face (`distance_grid::sign`).
+    /// The grid answers the sign near them with the winding number.
+    pub fn unreliable_faces(&self) -> &[bool] {
+        &self.unreliable
+    }
+
     /// The winding-number tree of the model as analysed: `mesh` (the one analysed) with the
     /// repaired windings, plus the bounding-box closure.
     pub fn winding_tree(&self, mesh: &TriMesh) -> super::winding::WindingTree {
@@ -219,7 +247,44 @@ pub fn analyse(loaded: &LoadedMesh) -> MeshAnalysis {
             source,
         })
         .collect();
-    report.overlapping_shells = overlapping_shells(mesh, &topology)
+    let overlaps = overlapping_shells(mesh, &topology);
+    let mut unreliable = vec![false; mesh.face_count()];
+    let mark_shell = |s: u32, unreliable: &mut Vec<bool>| {
+        for &f in &topology.shells[s as usize].faces {
+            unreliable[f.0 as usize] = true;
+        }
+    };
+    for &(_, a, b) in &overlaps {
+        for f in [a, b] {
+            mark_shell(topology.face_shell[f.0 as usize], &mut unreliable);
+        }
+    }
+    for (s, shell) in topology.shells.iter().enumerate() {
+        if shell.non_orientable || !shell.determined || shell.duplicate {
+            mark_shell(s as u32, &mut unreliable);
+        }
+    }
+    let mut holes = Vec::new();
+    let mut rim = vec![false; mesh.face_count()];
+    for (e, edge) in topology.edges.iter().enumerate() {
+        if edge.kind == EdgeKind::Boundary && edge.is_open() && !closed_by_closure[e] {
+            let face = edge.faces[0].0;
+            holes.push(HoleEdge {
+                face,
+                shell: topology.face_shell[face.0 as usize],
+                ends: [edge.lo, edge.hi].map(|v| mesh.vertices[v as usize]),
+            });
+        } else if closed_by_closure[e] {
+            for &(f, _) in &edge.faces {
+                rim[f.0 as usize] = true;
+            }
+        } else if edge.kind == EdgeKind::NonManifold {
+            for &(f, _) in &edge.faces {
+                unreliable[f.0 as usize] = true;
+            }
+        }
+    }
+    report.overlapping_shells = overlaps
         .into_iter()
         .map(|(kind, a, b)| ShellPair {
             kind,
@@ -230,6 +295,9 @@ pub fn analyse(loaded: &LoadedMesh) -> MeshAnalysis {
         topology,
         closure,
         report,
+        unreliable,
+        holes,
+        rim,
     }
 }
 

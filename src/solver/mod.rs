@@ -311,13 +311,14 @@ impl Solver {
     /// `ρ += dρ/dt · dt` with the current velocities, on the lists of the last force pass.
     fn drift_density(&mut self, particles: &mut Particles, walls: Option<&dyn WallModel>, dt: f64) {
         self.density_rate.resize(particles.len(), 0.0);
+        // 1/ρ_j of the last force pass: the densities have not changed since.
         muller2003::density_rates(
             &self.params,
             &self.kernels,
             self.search.lists(),
             &particles.position,
             &particles.velocity,
-            &particles.density,
+            (&particles.density, self.quotients.inverse_density()),
             &mut self.density_rate,
         );
         if walls.is_some() {

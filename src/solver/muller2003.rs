@@ -49,6 +49,11 @@ pub(crate) struct Quotients {
 }
 
 impl Quotients {
+    /// `1 / ρ_j` of the last update.
+    pub fn inverse_density(&self) -> &[f64] {
+        &self.inverse_density
+    }
+
     pub fn update(&mut self, density: &[f64], pressure: &[f64]) {
         density
             .par_iter()
@@ -215,7 +220,7 @@ pub(crate) fn density_rates(
     lists: &NeighbourLists,
     positions: &[Vec3],
     velocities: &[Vec3],
-    density: &[f64],
+    (density, inverse_density): (&[f64], &[f64]),
     rates: &mut [f64],
 ) {
     let h = params.support_radius;
@@ -242,7 +247,7 @@ pub(crate) fn density_rates(
             divergence += (v_i - velocities[j]).dot(&x_ij) * factor;
             if diffusion > 0.0 {
                 let dynamic = density[j] - rho_i + hydrostatic.dot(&x_ij);
-                smoothing -= dynamic * factor / density[j];
+                smoothing -= dynamic * factor * inverse_density[j];
             }
         }
         divergence * scaled_mass + diffusion * smoothing

@@ -44,12 +44,14 @@ pub struct MapStats {
 /// so it holds the point's nearest face).
 pub type Winding<'a> = dyn Fn(&DistanceGrid, &Vec3, &[u32]) -> f64 + Sync + 'a;
 
-/// The winding number from the pseudonormal sign of the nearest face (exact for a closed,
-/// consistently wound mesh: Bærentzen & Aanæs 2005).
+/// The winding number as the grid's sign gives it: 1 behind the surface, 0 in front (the
+/// pseudonormal of the nearest face, exact for a closed, consistently wound mesh: Bærentzen &
+/// Aanæs 2005; the winding number itself in the grid's cells near unreliable faces).
 pub fn pseudonormal_winding(grid: &DistanceGrid, p: &Vec3, near: &[u32]) -> f64 {
-    match grid.nearest_among(p, near.iter().copied()) {
-        Some(q) if q.signed_distance < 0.0 => 1.0,
-        _ => 0.0,
+    if grid.inside_among(p, near) {
+        1.0
+    } else {
+        0.0
     }
 }
 

@@ -170,6 +170,11 @@ impl VolumeMap {
     /// The fields of the model's inside at `p` (`None`: `p` is not in a mapped cell, i.e.
     /// farther than the grid's band from the surface).
     pub fn fields(&self, grid: &DistanceGrid, p: &Vec3) -> Option<WallFields> {
+        self.fields_in_cell(grid, p).map(|(fields, _)| fields)
+    }
+
+    /// [`fields`](Self::fields) and the grid cell slot of `p`.
+    pub fn fields_in_cell(&self, grid: &DistanceGrid, p: &Vec3) -> Option<(WallFields, usize)> {
         let (slot, within) = grid.cell_of(p)?;
         let index = *self.slot_map.get(slot)?;
         if index == NONE {
@@ -185,11 +190,12 @@ impl VolumeMap {
         );
         let start = map.residual as usize;
         let values = &self.values[start..start + map.order.values()];
-        Some(match map.order {
+        let fields = match map.order {
             ResidualOrder::None => fields,
             ResidualOrder::Linear => fields + interpolate::<2>(values, within),
             ResidualOrder::Quadratic => fields + interpolate::<3>(values, within),
-        })
+        };
+        Some((fields, slot))
     }
 }
 

@@ -137,12 +137,32 @@ impl<'a> VolumeMapWalls<'a> {
 
     /// The fields of the solid (the model's inside, or its outside for a container) at `p`.
     pub fn fields(&self, p: &Vec3) -> Option<WallFields> {
-        let inside = self.map.fields(self.grid, p)?;
+        self.fields_and_object(p).map(|(fields, _)| fields)
+    }
+
+    /// The fields at `p` and the object of `p`'s nearest face: read off the cell's candidates
+    /// when they all belong to one object (no distance query), else by the grid's query.
+    fn fields_and_object(&self, p: &Vec3) -> Option<(WallFields, u32)> {
+        let (inside, slot) = self.map.fields_in_cell(self.grid, p)?;
         let solid = match self.side {
             FluidSide::Outside => inside,
             FluidSide::Inside => inside.complement(self.map.support_radius()),
         };
-        (!solid.is_zero()).then_some(solid)
+        if solid.is_zero() {
+            return None;
+        }
+        if self.face_object.is_empty() {
+            return Some((solid, 0));
+        }
+        let candidates = self.grid.slot_candidates(slot);
+        let object_of = |face: u32| self.face_object[face as usize];
+        let object = match candidates.split_first() {
+            Some((&first, rest)) if rest.iter().all(|&f| object_of(f) == object_of(first)) => {
+                object_of(first)
+            }
+            _ => self.grid.query(p).map_or(0, |q| object_of(q.face.0)),
+        };
+        Some((solid, object))
     }
 }
 
@@ -154,14 +174,7 @@ impl WallModel for VolumeMapWalls<'_> {
             .enumerate()
             .with_min_len(256)
             .filter_map(|(i, p)| {
-                let fields = self.fields(p)?;
-                let object = if self.face_object.is_empty() {
-                    0
-                } else {
-                    self.grid
-                        .query(p)
-                        .map_or(0, |q| self.face_object[q.face.0 as usize])
-                };
+                let (fields, object) = self.fields_and_object(p)?;
                 Some((i as u32, fields, object))
             })
             .collect();

@@ -207,3 +207,33 @@ pub fn f64_columns(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
     }
     columns
 }
+
+/// SplitMix64, as in examples/generate_city.rs: the same selection on every platform.
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Meshes (boxes, sheets) as the separate shells of one object, as city models come.
+pub fn boxes(parts: &[floodsph::mesh::TriMesh]) -> floodsph::mesh::LoadedMesh {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for part in parts {
+        let base = vertices.len() as u32;
+        vertices.extend_from_slice(&part.vertices);
+        triangles.extend(part.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    let (mesh, _) = floodsph::mesh::TriMesh::from_triangles(&vertices, &triangles).unwrap();
+    floodsph::mesh::LoadedMesh::from_mesh(mesh, "boxes")
+}
