@@ -17,6 +17,7 @@
 
 use std::error::Error;
 use std::fmt::{self, Display};
+use std::path::Path;
 use std::process::ExitCode;
 
 /// How a failure is reported to the shell.
@@ -94,6 +95,31 @@ impl CliError {
         self.message = format!("{what}: {}", self.message);
         self
     }
+
+    /// Prefixed with `{doing} {path}` unless the message already names `path`.
+    fn about_file(self, doing: &str, path: &Path) -> Self {
+        let name = path.display().to_string();
+        if names_path(&self.message, &name) {
+            self
+        } else {
+            self.prefixed(format_args!("{doing} {name}"))
+        }
+    }
+}
+
+/// Whether `message` names the file `path` (or a file in the directory `path`): `path` as a
+/// word of its own, at the start or after a space, quote or bracket, and followed by the end,
+/// `:` (`city.toml:18: ...`, `frames: no frames in 7..=9`), `/` (`frames/frame_000007.parquet`),
+/// a quote, comma or bracket. Not followed by a space, so that a directory named `frames` is not
+/// taken for named by "several frames need a directory".
+fn names_path(message: &str, path: &str) -> bool {
+    !path.is_empty()
+        && message.match_indices(path).any(|(at, _)| {
+            let before = message[..at].chars().next_back();
+            let after = message[at + path.len()..].chars().next();
+            before.is_none_or(|c| " `'\"(".contains(c))
+                && after.is_none_or(|c| ":/`'\",)".contains(c))
+        })
 }
 
 impl Display for CliError {
@@ -125,9 +151,15 @@ pub fn chain(error: &(impl Error + ?Sized)) -> String {
 }
 
 /// Adds the binary's context (`reading scenes/city/city.obj`) in front of a library error.
+///
+/// [`Context::file_context`] is for a stage run on one input file (`reading city.toml`,
+/// `reconstructing out/frames`): library errors often name the file themselves (a scene error
+/// its line, a frames error the directory), and a path must be named once.
 pub trait Context<T> {
     fn context(self, what: impl Display) -> Result<T, CliError>;
     fn with_context<D: Display>(self, what: impl FnOnce() -> D) -> Result<T, CliError>;
+    /// Prefixes `{doing} {path}: ` unless the message already names `path`.
+    fn file_context(self, doing: &str, path: &Path) -> Result<T, CliError>;
 }
 
 impl<T, E: Error + Classify> Context<T> for Result<T, E> {
@@ -137,6 +169,9 @@ impl<T, E: Error + Classify> Context<T> for Result<T, E> {
     fn with_context<D: Display>(self, what: impl FnOnce() -> D) -> Result<T, CliError> {
         self.map_err(|e| CliError::from_error(&e).prefixed(what()))
     }
+    fn file_context(self, doing: &str, path: &Path) -> Result<T, CliError> {
+        self.map_err(|e| CliError::from_error(&e).about_file(doing, path))
+    }
 }
 
 impl<T> Context<T> for Result<T, CliError> {
@@ -145,6 +180,9 @@ impl<T> Context<T> for Result<T, CliError> {
     }
     fn with_context<D: Display>(self, what: impl FnOnce() -> D) -> Result<T, CliError> {
         self.map_err(|e| e.prefixed(what()))
+    }
+    fn file_context(self, doing: &str, path: &Path) -> Result<T, CliError> {
+        self.map_err(|e| e.about_file(doing, path))
     }
 }
 
@@ -197,5 +235,35 @@ mod tests {
             "reading city.obj: loading mesh: line 12: expected 3 vertex indices"
         );
         assert_eq!(error.kind.code(), 2);
+    }
+
+    #[test]
+    fn a_file_is_named_once() {
+        let named = |message: &str, path: &str| {
+            let result: Result<(), CliError> = Err(CliError::bad_input(message));
+            result
+                .file_context("reading", Path::new(path))
+                .unwrap_err()
+                .message()
+                .to_string()
+        };
+        for (message, path) in [
+            ("reading nope.toml: No such file", "nope.toml"),
+            ("city.toml:18: physics.viscosty: unknown field", "city.toml"),
+            ("out/frames: no frames in 7..=9", "out/frames"),
+            ("reading frames/frame_000001.parquet: bad", "frames"),
+        ] {
+            assert_eq!(named(message, path), message);
+        }
+        // Not named: a longer path, a word of the message, another file.
+        assert_eq!(
+            named("out2: bad", "out"),
+            "reading out: out2: bad",
+            "a path is a whole word"
+        );
+        assert_eq!(
+            named("x.ply: several frames need a directory", "frames"),
+            "reading frames: x.ply: several frames need a directory"
+        );
     }
 }

@@ -61,12 +61,9 @@ impl ExportSummary {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error("model {}", path.display())]
-    Model {
-        path: PathBuf,
-        #[source]
-        source: MeshError,
-    },
+    /// The mesh's own errors name its file.
+    #[error("model")]
+    Model(#[source] MeshError),
     #[error("model {}", path.display())]
     ModelNormals {
         path: PathBuf,
@@ -96,7 +93,7 @@ pub enum ExportError {
 impl Classify for ExportError {
     fn exit_kind(&self) -> ExitKind {
         match self {
-            ExportError::Model { source, .. } => source.exit_kind(),
+            ExportError::Model(source) => source.exit_kind(),
             ExportError::ModelNormals { source, .. } | ExportError::Collada { source, .. } => {
                 source.exit_kind()
             }
@@ -127,10 +124,7 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
     let started = std::time::Instant::now();
     let model = match &config.model {
         Some((path, options)) => {
-            let (loaded, _) = load_model(path, options).map_err(|source| ExportError::Model {
-                path: path.clone(),
-                source,
-            })?;
+            let (loaded, _) = load_model(path, options).map_err(ExportError::Model)?;
             let mesh = surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles).map_err(
                 |source| ExportError::ModelNormals {
                     path: path.clone(),

@@ -51,14 +51,16 @@ fn export(sb: &Sandbox, args: &[&str]) -> Run {
     sb.run(EXPORT, &all, None)
 }
 
-fn refused(run: &Run, needles: &[&str]) {
-    run.bad_input(needles);
+/// Exit 2 with one line naming every needle; the line.
+fn refused(run: &Run, needles: &[&str]) -> String {
+    let line = run.bad_input(needles);
     assert_eq!(
         run.stderr().lines().count(),
         1,
         "more than one line:\n{}",
         run.stderr()
     );
+    line
 }
 
 #[test]
@@ -87,15 +89,18 @@ fn bad_input_is_refused_with_one_line_and_no_partial_document() {
         &export(&sb, &["cut.ply", "--model", model, "-o", "c.dae"]),
         &["cut.ply"],
     );
-    refused(
+    // The model's file named once (not by the stage and again by the mesh loader).
+    let line = refused(
         &export(&sb, &[good, "--model", "none.obj", "-o", "d.dae"]),
         &["none.obj", "cannot read"],
     );
+    assert_eq!(line.matches("none.obj").count(), 1, "{line}");
     sb.write("bad.obj", "v 0 0 0\nf 1 2 3\n");
-    refused(
+    let line = refused(
         &export(&sb, &[good, "--model", "bad.obj", "-o", "e.dae"]),
         &["bad.obj", "line 2", "vertex"],
     );
+    assert_eq!(line.matches("bad.obj").count(), 1, "{line}");
     refused(
         &sb.run(
             EXPORT,

@@ -42,15 +42,17 @@ fn summary_counts(run: &Run) -> (usize, usize) {
     (number("particles"), number("triangles"))
 }
 
-/// A bad run: exit 2, exactly one line on stderr (`-q`: no summary), naming every `needle`.
-fn refused(run: &Run, needles: &[&str]) {
-    run.bad_input(needles);
+/// A bad run: exit 2, exactly one line on stderr (`-q`: no summary), naming every `needle`;
+/// the line.
+fn refused(run: &Run, needles: &[&str]) -> String {
+    let line = run.bad_input(needles);
     assert_eq!(
         run.stderr().lines().count(),
         1,
         "more than one line:\n{}",
         run.stderr()
     );
+    line
 }
 
 #[test]
@@ -80,21 +82,41 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
         &reconstruct(&sb, &["no_x.parquet", "--grid", grid, "-o", "b.ply", "-q"]),
         &["no_x.parquet", "missing column `x`"],
     );
-    // A frame that does not exist: the error says which do.
-    refused(
+    // A frame that does not exist: the error says which do, naming the directory once.
+    let line = refused(
         &reconstruct(
             &sb,
             &[frames, "--frame", "99", "--grid", grid, "-o", "c.ply", "-q"],
         ),
         &["frames", "frame 99 does not exist", "0..=4"],
     );
-    refused(
+    assert_eq!(line.matches(frames).count(), 1, "{line}");
+    let line = refused(
         &reconstruct(
             &sb,
             &[frames, "--frames", "7..9", "--grid", grid, "-o", "d", "-q"],
         ),
         &["frames", "no frames in 7..=9"],
     );
+    assert_eq!(line.matches(frames).count(), 1, "{line}");
+    // A grid that cannot be read, named once.
+    let line = refused(
+        &reconstruct(
+            &sb,
+            &[
+                frames,
+                "--frame",
+                "2",
+                "--grid",
+                "none.grid",
+                "-o",
+                "c.ply",
+                "-q",
+            ],
+        ),
+        &["none.grid", "cannot read"],
+    );
+    assert_eq!(line.matches("none.grid").count(), 1, "{line}");
     // A grid built from another mesh (one vertex moved by 1 cm): the frames' recorded mesh
     // hash does not match it.
     let obj = std::fs::read_to_string(&run.mesh).unwrap();

@@ -105,11 +105,21 @@ fn assert_same_frames(a: &Path, b: &Path) {
     }
 }
 
+/// `needle` occurs exactly once in `line` (a file named once, not by each layer of context).
+fn once(line: &str, needle: &str) {
+    assert_eq!(
+        line.matches(needle).count(),
+        1,
+        "`{needle}` not once in `{line}`"
+    );
+}
+
 #[test]
 fn missing_scene_is_refused() {
     let sb = Sandbox::new();
     let run = sb.run(SIMULATE, &["nope.toml", "-o", "out"], None);
-    refused(&sb, &run, &["nope.toml"]);
+    let line = refused(&sb, &run, &["nope.toml", "No such file"]);
+    once(&line, "nope.toml");
 }
 
 #[test]
@@ -120,11 +130,12 @@ fn misspelt_scene_key_is_refused_with_its_line() {
     });
     let g = grid(&sb, &sb.path("small_tank.obj"), "tank.grid", 0.04);
     let run = simulate(&sb, &scene, "out", &g, &[]);
-    refused(
+    let line = refused(
         &sb,
         &run,
         &["small_dam.toml", "physics.viscosty", "viscosity"],
     );
+    once(&line, "small_dam.toml");
 }
 
 #[test]

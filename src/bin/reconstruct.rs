@@ -94,8 +94,7 @@ impl TryFrom<Cli> for ReconstructConfig {
 fn main() -> ExitCode {
     run(|| {
         let config = ReconstructConfig::try_from(Cli::parse())?;
-        stage::run(&config)
-            .with_context(|| format!("reconstructing {}", config.input.display()))?;
+        stage::run(&config).file_context("reconstructing", &config.input)?;
         Ok(())
     })
 }

@@ -35,16 +35,14 @@ struct Cli {
 fn main() -> ExitCode {
     run(|| {
         let cli = Cli::parse();
-        let scene =
-            Scene::load(&cli.scene).with_context(|| format!("reading {}", cli.scene.display()))?;
+        let scene = Scene::load(&cli.scene).file_context("reading", &cli.scene)?;
         let options = RunOptions {
             output: cli.output,
             grid: cli.grid,
             resume: cli.resume,
             quiet: cli.quiet,
         };
-        simulation::run(&scene, &options)
-            .with_context(|| format!("simulating {}", cli.scene.display()))?;
+        simulation::run(&scene, &options).file_context("simulating", &cli.scene)?;
         Ok::<(), CliError>(())
     })
 }

@@ -88,9 +88,9 @@ pub enum ReconstructRunError {
         #[source]
         source: crate::scene::SceneError,
     },
-    #[error("grid {}", path.display())]
+    /// The grid's own errors name its file.
+    #[error("grid")]
     Grid {
-        path: PathBuf,
         #[source]
         source: GridError,
     },
@@ -345,8 +345,5 @@ fn load_grid(
 }
 
 fn load(path: &Path) -> Result<DistanceGrid, ReconstructRunError> {
-    DistanceGrid::load(path).map_err(|source| ReconstructRunError::Grid {
-        path: path.to_path_buf(),
-        source,
-    })
+    DistanceGrid::load(path).map_err(|source| ReconstructRunError::Grid { source })
 }
