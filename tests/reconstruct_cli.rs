@@ -178,6 +178,22 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
     );
 }
 
+/// A directory without frame files (`--all`) says so, naming the directory once (it used to
+/// say `no frames in 0..=4294967295`, the directory twice).
+#[test]
+fn a_directory_without_frames_is_refused_saying_so() {
+    let sb = Sandbox::new();
+    std::fs::create_dir(sb.path("empty")).unwrap();
+    sb.write("empty/notes.txt", "not a frame");
+    let line = refused(
+        &reconstruct(&sb, &["empty", "--all", "--no-fit", "-o", "out", "-q"]),
+        &["empty: the directory holds no frame_NNNNNN.parquet files"],
+    );
+    assert_eq!(line.matches("empty").count(), 1, "{line}");
+    assert!(!line.contains("4294967295"), "{line}");
+    assert!(!sb.path("out").exists());
+}
+
 #[test]
 fn empty_frames_give_empty_meshes() {
     let sb = Sandbox::new();

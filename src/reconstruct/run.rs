@@ -100,6 +100,8 @@ pub enum ReconstructRunError {
     GridNeeded { name: String },
     #[error("{}: several frames need a directory as output (surface_NNNNNN.ply files in it), not a file", path.display())]
     OutputNotDirectory { path: PathBuf },
+    #[error("{}: the directory holds no frame_NNNNNN.parquet files (what `simulate -o` writes)", path.display())]
+    NoFrameFiles { path: PathBuf },
     #[error("{}: no frames in {first}..={last}", path.display())]
     EmptySelection {
         path: PathBuf,
@@ -281,6 +283,11 @@ fn select(config: &ReconstructConfig) -> Result<(Source, Vec<u32>), ReconstructR
         return Ok((Source::File(input.clone()), vec![data.frame]));
     }
     let available = frames::list_frames(input)?;
+    if available.is_empty() {
+        return Err(ReconstructRunError::NoFrameFiles {
+            path: input.clone(),
+        });
+    }
     let chosen: Vec<u32> = match config.selection {
         FrameSelection::All => available,
         FrameSelection::Range { first, last } => {
@@ -294,15 +301,12 @@ fn select(config: &ReconstructConfig) -> Result<(Source, Vec<u32>), ReconstructR
                 .collect()
         }
     };
-    if chosen.is_empty() {
-        let (first, last) = match config.selection {
-            FrameSelection::Range { first, last } => (first, last),
-            FrameSelection::All => (0, u32::MAX),
-        };
+    // A directory with frames: only a range can select none of them.
+    if let (true, FrameSelection::Range { first, last }) = (chosen.is_empty(), &config.selection) {
         return Err(ReconstructRunError::EmptySelection {
             path: input.clone(),
-            first,
-            last,
+            first: *first,
+            last: *last,
         });
     }
     Ok((Source::Dir(input.clone()), chosen))
