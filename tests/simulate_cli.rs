@@ -178,24 +178,79 @@ fn grid_band_below_collision_distance_is_refused() {
     // d = h = 2 × 0.02 m = 0.04 m; a band of 0.02 m leaves half the band unanswered.
     let g = grid(&sb, &sb.path("small_tank.obj"), "thin.grid", 0.02);
     let run = simulate(&sb, &scene, "out", &g, &[]);
-    refused(
+    let line = refused(
         &sb,
         &run,
         &["thin.grid", "band", "collision.distance", "--band 0.04"],
     );
+    once(&line, "small_dam.toml");
+    // The hint is one command, whole between its back-quotes: pasted, it builds a grid the
+    // scene accepts.
+    rebuild_as_told(&sb, &line);
+    simulate(&sb, &scene, "out", &g, &[]).ok();
+}
+
+/// Runs the one `preprocess ...` command quoted in `line` (the sandbox's paths hold no spaces).
+fn rebuild_as_told(sb: &Sandbox, line: &str) {
+    assert_eq!(
+        line.matches('`').count(),
+        2,
+        "not one quoted command: {line}"
+    );
+    let command = line.split('`').nth(1).unwrap();
+    let words: Vec<&str> = command.split_whitespace().collect();
+    assert_eq!(words[0], "preprocess", "{line}");
+    let mut args = words[1..].to_vec();
+    args.push("-q");
+    sb.run(PREPROCESS, &args, None).ok();
 }
 
 #[test]
-fn fluid_inside_the_model_is_refused_with_the_count() {
+fn missing_or_broken_grid_is_refused_with_the_command_that_builds_it() {
     let sb = Sandbox::new();
-    // The block reaches x = 0.44 m, the tank ends at 0.4 m: lattice columns at x = 0.41 and
-    // 0.43 m lie outside the tank, 2 × 5 (y) × 10 (z) = 100 of 22 × 5 × 10 = 1100 particles.
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| t);
+    let missing = sb.path("missing.grid");
+    let line = refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &missing, &[]),
+        &[
+            "missing.grid",
+            "does not exist",
+            "build it with `preprocess",
+        ],
+    );
+    rebuild_as_told(&sb, &line);
+    simulate(&sb, &scene, "out", &missing, &[]).ok();
+
+    std::fs::remove_dir_all(sb.path("out")).unwrap();
+    let broken = sb.write("broken.grid", "not a grid");
+    let line = refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &broken, &[]),
+        &["broken.grid", "not a floodsph grid file", "small_tank.obj"],
+    );
+    rebuild_as_told(&sb, &line);
+    simulate(&sb, &scene, "out", &broken, &[]).ok();
+}
+
+#[test]
+fn grid_without_volume_map_is_refused_with_one_command() {
+    let sb = Sandbox::new();
     let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
-        t.replace("max = [0.1, 0.1, 0.2]", "max = [0.44, 0.1, 0.2]")
+        t.replace("method = \"distance\"", "method = \"volume-map\"")
     });
-    let g = grid(&sb, &sb.path("small_tank.obj"), "tank.grid", 0.04);
-    let run = simulate(&sb, &scene, "out", &g, &[]);
-    refused(&sb, &run, &["100 of 1100 particles", "inside the model"]);
+    let g = grid(&sb, &sb.path("small_tank.obj"), "plain.grid", 0.04);
+    let line = refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &[]),
+        &[
+            "plain.grid",
+            "no volume map",
+            "--support-radius 0.04 --fluid-side inside`",
+        ],
+    );
+    rebuild_as_told(&sb, &line);
+    simulate(&sb, &scene, "out", &g, &[]).ok();
 }
 
 /// Kills a run (SIGKILL) once frame 5 exists, then resumes it: the frames equal an

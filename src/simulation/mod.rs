@@ -99,9 +99,9 @@ impl RunSummary {
 pub enum SimulationError {
     #[error("model mesh")]
     Mesh(#[source] MeshError),
-    #[error("grid {}", path.display())]
+    /// The grid's own errors name its file.
+    #[error("grid")]
     Grid {
-        path: PathBuf,
         #[source]
         source: GridError,
     },

@@ -12,13 +12,14 @@ use crate::collision::{
     Collider, DistanceCollider, DistanceConfig, FluidSide, IntersectionCollider,
     IntersectionConfig, NoCollider,
 };
-use crate::distance_grid::DistanceGrid;
+use crate::distance_grid::{DistanceGrid, GridError, GridParams};
 use crate::geometry::Vec3;
 use crate::mesh::{load_model, ObjOptions};
 use crate::scene::{self, CollisionMethod, GradientCorrection, Scene};
 use crate::solver::{lattice_gradient_scale, DensityModel, FluidParameters};
 use crate::walls::bender2019::VolumeMapWalls;
 use rayon::prelude::*;
+use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 
 /// The solver's view of the scene's physics (the same values; the scene stores gravity as the
@@ -125,41 +126,48 @@ pub fn load_obstacle(
         up_axis,
     };
     let (loaded, _) = load_model(&mesh_path, &options).map_err(SimulationError::Mesh)?;
-    let rebuild = format!(
-        "rebuild it with `preprocess {} -o {} --up-axis {} --scale {}`",
-        mesh_path.display(),
-        grid_path.display(),
-        up_axis,
-        model.scale
-    );
-    let grid = DistanceGrid::load(&grid_path).map_err(|source| SimulationError::Grid {
+    let stale = |message: String| SimulationError::StaleGrid {
         path: grid_path.clone(),
-        source,
-    })?;
+        message,
+    };
+    let grid = match DistanceGrid::load(&grid_path) {
+        Ok(grid) => grid,
+        // The grid's own hint cannot name the mesh; the scene can.
+        Err(GridError::Format { what, .. }) => {
+            return Err(stale(format!(
+                "{what}; rebuild it with `{}`",
+                rebuild_command(scene, &grid_path, None)
+            )))
+        }
+        Err(GridError::Read { source, .. }) if source.kind() == ErrorKind::NotFound => {
+            return Err(stale(format!(
+                "does not exist; build it with `{}`",
+                rebuild_command(scene, &grid_path, None)
+            )))
+        }
+        Err(source) => return Err(SimulationError::Grid { source }),
+    };
+    let rebuild = format!(
+        "rebuild it with `{}`",
+        rebuild_command(scene, &grid_path, Some(grid.params()))
+    );
     if grid.mesh_hash() != loaded.mesh.hash() {
-        return Err(SimulationError::StaleGrid {
-            path: grid_path,
-            message: format!(
-                "it was built from another mesh than {} (scale {}, up axis {}): {rebuild}",
-                mesh_path.display(),
-                model.scale,
-                up_axis
-            ),
-        });
+        return Err(stale(format!(
+            "it was built from another mesh than {} (scale {}, up axis {}): {rebuild}",
+            mesh_path.display(),
+            model.scale,
+            up_axis
+        )));
     }
     if collision.method == CollisionMethod::VolumeMap {
         check_volume_map(&grid, scene, &rebuild, &grid_path)?;
     }
     if collision.method == CollisionMethod::Distance && grid.params().band < collision.distance {
-        return Err(SimulationError::StaleGrid {
-            path: grid_path,
-            message: format!(
-                "its band {} m is narrower than collision.distance {} m: {rebuild} --band {}",
-                grid.params().band,
-                collision.distance,
-                collision.distance
-            ),
-        });
+        return Err(stale(format!(
+            "its band {} m is narrower than collision.distance {} m: {rebuild}",
+            grid.params().band,
+            collision.distance
+        )));
     }
     Ok(Some(Obstacle {
         grid,
@@ -181,13 +189,7 @@ fn check_volume_map(
 ) -> Result<(), SimulationError> {
     let h = scene.physics.support_radius;
     let side = scene.model.as_ref().map(|m| m.fluid_side);
-    let side_name = match side {
-        Some(FluidSide::Inside) => "inside",
-        _ => "outside",
-    };
-    let fix = format!(
-        "{rebuild} --support-radius {h} --fluid-side {side_name} (collision.method = \"volume-map\" reads it)"
-    );
+    let fix = format!("{rebuild} (collision.method = \"volume-map\" reads its volume map)");
     let stale = |message: String| SimulationError::StaleGrid {
         path: grid_path.to_path_buf(),
         message,
@@ -208,6 +210,53 @@ fn check_volume_map(
         )));
     }
     Ok(())
+}
+
+/// The `preprocess` command that builds a grid `grid_path` which `simulate` accepts for
+/// `scene`: its mesh, up axis and scale; the cell size of `existing` (the grid being replaced)
+/// or half the band; a band covering the existing one, `collision.distance` (distance method)
+/// and h (the volume map's reach); and with the volume-map walls, the map for h and the fluid's
+/// side. One command, pasteable as it is (paths quoted for the shell where needed).
+pub fn rebuild_command(scene: &Scene, grid_path: &Path, existing: Option<&GridParams>) -> String {
+    let (Some(model), Some(collision)) = (&scene.model, &scene.collision) else {
+        return format!("preprocess MESH -o {}", shell_word(grid_path));
+    };
+    let h = scene.physics.support_radius;
+    let needed = match collision.method {
+        CollisionMethod::Distance => collision.distance,
+        CollisionMethod::VolumeMap => h,
+        CollisionMethod::Intersection => 0.0,
+    };
+    let band = existing.map_or(needed, |p| p.band.max(needed));
+    let band = if band > 0.0 { band } else { h };
+    let cell_size = existing.map_or(band / 2.0, |p| p.cell_size);
+    let mut command = format!(
+        "preprocess {} -o {} --up-axis {} --scale {} --cell-size {cell_size} --band {band}",
+        shell_word(&scene.mesh_path().unwrap_or_default()),
+        shell_word(grid_path),
+        model.up_axis,
+        model.scale,
+    );
+    if collision.method == CollisionMethod::VolumeMap {
+        let side = match model.fluid_side {
+            FluidSide::Inside => "inside",
+            FluidSide::Outside => "outside",
+        };
+        command.push_str(&format!(" --support-radius {h} --fluid-side {side}"));
+    }
+    command
+}
+
+/// A path as one shell word: as it is when it holds only characters no shell treats specially,
+/// else in single quotes.
+fn shell_word(path: &Path) -> String {
+    let text = path.display().to_string();
+    let plain = |c: char| c.is_ascii_alphanumeric() || "/._-+,:@%=".contains(c);
+    if !text.is_empty() && text.chars().all(plain) {
+        text
+    } else {
+        format!("'{}'", text.replace('\'', "'\\''"))
+    }
 }
 
 /// The collider the scene asks for (no model: none).
