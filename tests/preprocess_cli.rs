@@ -88,6 +88,36 @@ fn builds_and_summarises() {
     ));
 }
 
+/// The parameters line holds what the build used and where each value came from; a support
+/// radius only when one was given (it used to print `support radius h = 1 m`, a fallback
+/// that no value came from).
+#[test]
+fn the_parameters_line_names_only_what_was_used() {
+    let sandbox = Sandbox::new();
+    sandbox.write("cube.obj", CUBE);
+    let line = |args: &[&str]| {
+        let mut all = vec!["cube.obj", "-o", "g.grid", "--up-axis", "z"];
+        all.extend_from_slice(args);
+        let run = sandbox.run(EXE, &all, None);
+        run.ok();
+        run.stderr().lines().next().unwrap().to_string()
+    };
+    let given = line(&["--cell-size", "0.6", "--band", "1.2"]);
+    assert_eq!(
+        given,
+        "preprocess: band 1.2 m (--band), cell size 0.6 m (--cell-size)"
+    );
+    assert_eq!(
+        line(&["--cell-size", "0.6"]),
+        "preprocess: band 1 m (default), cell size 0.6 m (--cell-size)"
+    );
+    assert_eq!(
+        line(&["--support-radius", "0.2", "--band", "0.3"]),
+        "preprocess: band 0.3 m (--band), cell size 0.1 m (default: h/2), volume map for \
+         support radius h = 0.2 m (--support-radius)"
+    );
+}
+
 #[test]
 fn probe_answers_exactly_and_leaves_points_beyond_the_band_empty() {
     let sandbox = Sandbox::new();

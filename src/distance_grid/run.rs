@@ -41,21 +41,26 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
             eprintln!("{line}");
         }
     };
-    let origin = |given: bool, default: &'static str| match (given, config.support_radius) {
-        (true, _) => "given",
+    // Each value the build uses, with where it came from; h only when given (without it no
+    // volume map is built, and the defaults are fixed lengths, not a support radius).
+    let origin = |given: bool, flag: &'static str, default: &'static str| match (
+        given,
+        config.support_radius,
+    ) {
+        (true, _) => flag,
         (false, Some(_)) => default,
-        (false, None) => "default without --support-radius",
+        (false, None) => "default",
     };
     let map = match config.support_radius {
-        Some(h) => format!(", volume map for support radius h = {h} m"),
+        Some(h) => format!(", volume map for support radius h = {h} m (--support-radius)"),
         None => String::new(),
     };
     say(format!(
         "preprocess: band {} m ({}), cell size {} m ({}){map}",
         config.params.band,
-        origin(config.band_given, "default: h"),
+        origin(config.band_given, "--band", "default: h"),
         config.params.cell_size,
-        origin(config.cell_size_given, "default: h/2"),
+        origin(config.cell_size_given, "--cell-size", "default: h/2"),
     ));
     // Fail before the expensive part if the output cannot be written there.
     if !is_stdio(&config.output) {
