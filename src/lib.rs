@@ -22,6 +22,7 @@ pub mod gauges;
 pub mod geometry;
 pub mod kernels;
 pub mod marching_cubes;
+pub mod memory;
 pub mod mesh;
 pub mod neighbours;
 pub mod particles;

@@ -253,6 +253,58 @@ fn grid_without_volume_map_is_refused_with_one_command() {
     simulate(&sb, &scene, "out", &g, &[]).ok();
 }
 
+/// 0.1 × 0.1 × 0.2 m of water at a spacing of 0.1 mm: 2 × 10⁹ particles, inside the 32-bit
+/// id limit, about 1.2 TiB. Refused from the count before any particle, mesh or grid is
+/// loaded (an allocation of 48 GB for the positions alone used to abort with exit 134).
+#[test]
+fn a_scene_too_large_for_memory_is_refused_before_allocating() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("particle_spacing = 0.02", "particle_spacing = 0.0001")
+    });
+    let g = tank_grid(&sb);
+    let started = Instant::now();
+    let line = refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &[]),
+        &[
+            "2000000000 particles",
+            "would need about 1.2 TiB",
+            "over --max-memory",
+            "particle_spacing",
+        ],
+    );
+    once(&line, "small_dam.toml");
+    assert!(started.elapsed() < Duration::from_secs(10), "{line}");
+
+    // A normal scene (250 particles, about 160 kB) under a limit set below it.
+    let scene = validation("small_dam.toml");
+    refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &["--max-memory", "10KiB"]),
+        &["250 particles", "over --max-memory 10.0 KiB"],
+    );
+    refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &["--max-memory", "lots"]),
+        &["--max-memory", "`lots` is not a byte size"],
+    );
+    simulate(&sb, &scene, "out", &g, &["--max-memory", "1MiB"]).ok();
+}
+
+#[test]
+fn fluid_inside_the_model_is_refused_with_the_count() {
+    let sb = Sandbox::new();
+    // The block reaches x = 0.44 m, the tank ends at 0.4 m: lattice columns at x = 0.41 and
+    // 0.43 m lie outside the tank, 2 × 5 (y) × 10 (z) = 100 of 22 × 5 × 10 = 1100 particles.
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("max = [0.1, 0.1, 0.2]", "max = [0.44, 0.1, 0.2]")
+    });
+    let g = grid(&sb, &sb.path("small_tank.obj"), "tank.grid", 0.04);
+    let run = simulate(&sb, &scene, "out", &g, &[]);
+    refused(&sb, &run, &["100 of 1100 particles", "inside the model"]);
+}
+
 /// Kills a run (SIGKILL) once frame 5 exists, then resumes it: the frames equal an
 /// uninterrupted run's, and every frame written before the kill was readable.
 fn resume_after_kill(sb: &Sandbox, scene: &Path, g: &Path) {

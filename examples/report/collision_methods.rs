@@ -101,6 +101,7 @@ fn simulate(
         grid: Some(grid.to_path_buf()),
         resume: false,
         quiet: true,
+        max_memory: floodsph::memory::default_max_memory(),
     };
     let started = Instant::now();
     let (summary, blow_up, steps) = match simulation::run(scene, &options) {

@@ -155,6 +155,7 @@ fn simulate(
             grid: Some(grid.to_path_buf()),
             resume: false,
             quiet: true,
+            max_memory: floodsph::memory::default_max_memory(),
         },
     )
     .map_err(|e| format!("s = {spacing} m: {e}"))?;

@@ -11,8 +11,9 @@
 use clap::{Args, Parser, Subcommand};
 use floodsph::cli::{run, CliError};
 use floodsph::collision::FluidSide;
-use floodsph::distance_grid::run::{build_grid_file, parse_bytes, probe, BuildConfig};
+use floodsph::distance_grid::run::{build_grid_file, probe, BuildConfig};
 use floodsph::distance_grid::GridParams;
+use floodsph::memory::parse_bytes;
 use floodsph::mesh::{ObjOptions, UpAxis};
 use std::path::PathBuf;
 use std::process::ExitCode;

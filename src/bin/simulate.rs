@@ -1,11 +1,12 @@
 //! `simulate`: scene file (+ the model's mesh and nearest-face grid) -> Parquet particle frames.
 //!
 //! ```text
-//! simulate SCENE -o FRAMES_DIR [--grid GRID] [--resume] [--quiet]
+//! simulate SCENE -o FRAMES_DIR [--grid GRID] [--resume] [--max-memory BYTES] [--quiet]
 //! ```
 
 use clap::Parser;
 use floodsph::cli::{run, CliError, Context};
+use floodsph::memory::max_memory_option;
 use floodsph::scene::Scene;
 use floodsph::simulation::{self, RunOptions};
 use std::path::PathBuf;
@@ -27,21 +28,35 @@ struct Cli {
     /// Continue a killed run from its last complete frame.
     #[arg(long)]
     resume: bool,
+    /// Refuse a scene whose particles would need more memory than this (e.g. 4GiB, 512MiB,
+    /// 1000000), estimated from the particle count before any is made (docs/scene.md)
+    /// [default: the machine's physical memory].
+    #[arg(long, value_name = "BYTES")]
+    max_memory: Option<String>,
     /// No progress bar, no summary line.
     #[arg(short, long)]
     quiet: bool,
 }
 
+impl TryFrom<&Cli> for RunOptions {
+    type Error = CliError;
+    fn try_from(cli: &Cli) -> Result<Self, CliError> {
+        Ok(RunOptions {
+            output: cli.output.clone(),
+            grid: cli.grid.clone(),
+            resume: cli.resume,
+            quiet: cli.quiet,
+            max_memory: max_memory_option(cli.max_memory.as_deref())
+                .map_err(CliError::bad_input)?,
+        })
+    }
+}
+
 fn main() -> ExitCode {
     run(|| {
         let cli = Cli::parse();
+        let options = RunOptions::try_from(&cli)?;
         let scene = Scene::load(&cli.scene).file_context("reading", &cli.scene)?;
-        let options = RunOptions {
-            output: cli.output,
-            grid: cli.grid,
-            resume: cli.resume,
-            quiet: cli.quiet,
-        };
         simulation::run(&scene, &options).file_context("simulating", &cli.scene)?;
         Ok::<(), CliError>(())
     })

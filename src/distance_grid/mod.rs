@@ -140,20 +140,7 @@ impl Classify for GridError {
     }
 }
 
-/// `1.5 GiB`, `12.0 MiB`, `800 B`.
-pub fn format_bytes(bytes: u64) -> String {
-    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
-    if bytes < 1024 {
-        return format!("{bytes} B");
-    }
-    let mut value = bytes as f64 / 1024.0;
-    let mut unit = 0;
-    while value >= 1024.0 && unit + 1 < UNITS.len() {
-        value /= 1024.0;
-        unit += 1;
-    }
-    format!("{value:.1} {}", UNITS[unit])
-}
+pub use crate::memory::format_bytes;
 
 /// Counts over the stored cells.
 #[derive(Copy, Clone, Debug, PartialEq)]

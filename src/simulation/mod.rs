@@ -18,6 +18,7 @@
 //!
 //! What it does not do: inflow/outflow of fluid, moving obstacles.
 
+pub mod memory;
 pub mod setup;
 
 use crate::cli::{Classify, ExitKind};
@@ -26,6 +27,7 @@ use crate::distance_grid::GridError;
 use crate::frames::{Checkpoint, CheckpointRef, FrameWriter, FramesError};
 use crate::gauges::{self, GaugeRecorder, LoadRecorder};
 use crate::geometry::Vec3;
+use crate::memory::format_bytes;
 use crate::mesh::MeshError;
 use crate::particles::Particles;
 use crate::progress::Progress;
@@ -45,6 +47,8 @@ pub struct RunOptions {
     pub resume: bool,
     /// No progress bar and no summary line.
     pub quiet: bool,
+    /// Refuse a scene whose run would need more bytes than this ([`memory::estimate`]).
+    pub max_memory: u64,
 }
 
 /// What a finished run did.
@@ -117,6 +121,13 @@ pub enum SimulationError {
         total: usize,
         side: &'static str,
     },
+    #[error("the fluid blocks hold {particles} particles, which would need about {} ({bytes_per_particle} bytes each: see docs/simulate.md), over --max-memory {}; use a larger particle_spacing or smaller fluid blocks, or raise --max-memory", format_bytes(*.needed), format_bytes(*.limit))]
+    TooLarge {
+        particles: u64,
+        bytes_per_particle: u64,
+        needed: u64,
+        limit: u64,
+    },
     #[error("the scene has no fluid: every fluid block is empty at particle_spacing {spacing} m")]
     NoFluid { spacing: f64 },
     #[error(transparent)]
@@ -153,7 +164,8 @@ impl Classify for SimulationError {
             SimulationError::Frames(e) => e.exit_kind(),
             SimulationError::StaleGrid { .. }
             | SimulationError::FluidInsideModel { .. }
-            | SimulationError::NoFluid { .. } => ExitKind::BadInput,
+            | SimulationError::NoFluid { .. }
+            | SimulationError::TooLarge { .. } => ExitKind::BadInput,
             SimulationError::BlowUp { .. } => ExitKind::Runtime,
         }
     }
@@ -169,6 +181,17 @@ struct Clock {
 
 /// Runs `scene` to its end (or resumes it), writing frames into `options.output`.
 pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, SimulationError> {
+    // First, from the particle count alone: a scene too large must be refused before the mesh,
+    // the grid or a single particle is loaded, not abort in the allocator.
+    let needs = memory::estimate(scene);
+    if needs.bytes > options.max_memory {
+        return Err(SimulationError::TooLarge {
+            particles: needs.particles,
+            bytes_per_particle: needs.bytes_per_particle,
+            needed: needs.bytes,
+            limit: options.max_memory,
+        });
+    }
     let obstacle = setup::load_obstacle(scene, options.grid.as_deref())?;
     let collider = setup::collider(scene, obstacle.as_ref())?;
     let domain = (scene.domain.min(), scene.domain.max());
