@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! preprocess MESH -o GRID [--support-radius H] [--cell-size S] [--band B] [--scale F]
-//!            [--up-axis y|z] [--max-memory 4GiB] [--strict] [--quiet]
+//!            [--up-axis y|z] [--max-memory BYTES] [--strict] [--quiet]
 //! preprocess probe GRID POINTS        (POINTS: CSV x,y,z, or - for stdin)
 //! ```
 //! The bare form builds (a mesh file literally named `probe` must be given as `./probe`).
@@ -13,7 +13,7 @@ use floodsph::cli::{run, CliError};
 use floodsph::collision::FluidSide;
 use floodsph::distance_grid::run::{build_grid_file, probe, BuildConfig};
 use floodsph::distance_grid::GridParams;
-use floodsph::memory::parse_bytes;
+use floodsph::memory::max_memory_option;
 use floodsph::mesh::{ObjOptions, UpAxis};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -83,9 +83,10 @@ struct BuildArgs {
     /// STL exports).
     #[arg(long, value_name = "AXIS", default_value = "y")]
     up_axis: String,
-    /// Refuse a grid needing more memory than this (e.g. 4GiB, 512MiB, 1000000).
-    #[arg(long, value_name = "BYTES", default_value = "4GiB")]
-    max_memory: String,
+    /// Refuse a grid needing more memory than this (e.g. 4GiB, 512MiB, 1000000)
+    /// [default: the machine's physical memory, as for `simulate`].
+    #[arg(long, value_name = "BYTES")]
+    max_memory: Option<String>,
     /// Refuse (exit code 2) a mesh with any defect of the mesh report: flipped faces, open
     /// boundary edges (other than the ground's rim on the bounding box, which the closure
     /// closes, and T-junctions), non-manifold edges, duplicated or degenerate faces,
@@ -141,8 +142,7 @@ impl TryFrom<BuildArgs> for BuildConfig {
                 )))
             }
         };
-        let max_memory = parse_bytes(&a.max_memory)
-            .map_err(|e| CliError::bad_input(format!("--max-memory: {e}")))?;
+        let max_memory = max_memory_option(a.max_memory.as_deref()).map_err(CliError::bad_input)?;
         let (Some(mesh), Some(output)) = (a.mesh, a.output) else {
             return Err(CliError::bad_input("expected `preprocess MESH -o GRID`"));
         };
