@@ -99,21 +99,16 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
         &["frames", "no frames in 7..=9"],
     );
     assert_eq!(line.matches(frames).count(), 1, "{line}");
+    // Frame 2 fitted onto `grid`, into `out`.
+    let frame2_onto = |grid: &str, out: &str| {
+        reconstruct(
+            &sb,
+            &[frames, "--frame", "2", "--grid", grid, "-o", out, "-q"],
+        )
+    };
     // A grid that cannot be read, named once.
     let line = refused(
-        &reconstruct(
-            &sb,
-            &[
-                frames,
-                "--frame",
-                "2",
-                "--grid",
-                "none.grid",
-                "-o",
-                "c.ply",
-                "-q",
-            ],
-        ),
+        &frame2_onto("none.grid", "c.ply"),
         &["none.grid", "cannot read"],
     );
     assert_eq!(line.matches("none.grid").count(), 1, "{line}");
@@ -125,19 +120,7 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
     let other_mesh = sb.write("other.obj", other);
     let other_grid = tank::preprocess(&sb, &other_mesh, 0.01, 0.04, "other.grid");
     refused(
-        &reconstruct(
-            &sb,
-            &[
-                frames,
-                "--frame",
-                "2",
-                "--grid",
-                other_grid.to_str().unwrap(),
-                "-o",
-                "e.ply",
-                "-q",
-            ],
-        ),
+        &frame2_onto(other_grid.to_str().unwrap(), "e.ply"),
         &["other.grid", "another mesh", "preprocess"],
     );
     // Frames that collided with a model, without --grid.

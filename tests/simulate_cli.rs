@@ -177,17 +177,23 @@ fn grid_band_below_collision_distance_is_refused() {
     let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| t);
     // d = h = 2 × 0.02 m = 0.04 m; a band of 0.02 m leaves half the band unanswered.
     let g = grid(&sb, &sb.path("small_tank.obj"), "thin.grid", 0.02);
-    let run = simulate(&sb, &scene, "out", &g, &[]);
-    let line = refused(
+    // The hint is one command, whole between its back-quotes.
+    let line = refused_then_rebuilt(
         &sb,
-        &run,
-        &["thin.grid", "band", "collision.distance", "--band 0.04"],
+        &scene,
+        &g,
+        &["thin.grid", "band", "collision.distance", "--band 0.04`"],
     );
     once(&line, "small_dam.toml");
-    // The hint is one command, whole between its back-quotes: pasted, it builds a grid the
-    // scene accepts.
-    rebuild_as_told(&sb, &line);
-    simulate(&sb, &scene, "out", &g, &[]).ok();
+}
+
+/// `simulate` refuses `grid` for `scene` (as [`refused`]); the one command its hint quotes,
+/// pasted as it is, builds a grid that `simulate` then accepts. The refusal's line.
+fn refused_then_rebuilt(sb: &Sandbox, scene: &Path, grid: &Path, needles: &[&str]) -> String {
+    let line = refused(sb, &simulate(sb, scene, "out", grid, &[]), needles);
+    rebuild_as_told(sb, &line);
+    simulate(sb, scene, "out", grid, &[]).ok();
+    line
 }
 
 /// Runs the one `preprocess ...` command quoted in `line` (the sandbox's paths hold no spaces).
@@ -210,27 +216,17 @@ fn missing_or_broken_grid_is_refused_with_the_command_that_builds_it() {
     let sb = Sandbox::new();
     let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| t);
     let missing = sb.path("missing.grid");
-    let line = refused(
-        &sb,
-        &simulate(&sb, &scene, "out", &missing, &[]),
-        &[
-            "missing.grid",
-            "does not exist",
-            "build it with `preprocess",
-        ],
-    );
-    rebuild_as_told(&sb, &line);
-    simulate(&sb, &scene, "out", &missing, &[]).ok();
+    let needles = [
+        "missing.grid",
+        "does not exist",
+        "build it with `preprocess",
+    ];
+    refused_then_rebuilt(&sb, &scene, &missing, &needles);
 
     std::fs::remove_dir_all(sb.path("out")).unwrap();
     let broken = sb.write("broken.grid", "not a grid");
-    let line = refused(
-        &sb,
-        &simulate(&sb, &scene, "out", &broken, &[]),
-        &["broken.grid", "not a floodsph grid file", "small_tank.obj"],
-    );
-    rebuild_as_told(&sb, &line);
-    simulate(&sb, &scene, "out", &broken, &[]).ok();
+    let needles = ["broken.grid", "not a floodsph grid file", "small_tank.obj"];
+    refused_then_rebuilt(&sb, &scene, &broken, &needles);
 }
 
 #[test]
@@ -240,17 +236,12 @@ fn grid_without_volume_map_is_refused_with_one_command() {
         t.replace("method = \"distance\"", "method = \"volume-map\"")
     });
     let g = grid(&sb, &sb.path("small_tank.obj"), "plain.grid", 0.04);
-    let line = refused(
-        &sb,
-        &simulate(&sb, &scene, "out", &g, &[]),
-        &[
-            "plain.grid",
-            "no volume map",
-            "--support-radius 0.04 --fluid-side inside`",
-        ],
-    );
-    rebuild_as_told(&sb, &line);
-    simulate(&sb, &scene, "out", &g, &[]).ok();
+    let needles = [
+        "plain.grid",
+        "no volume map",
+        "--support-radius 0.04 --fluid-side inside`",
+    ];
+    refused_then_rebuilt(&sb, &scene, &g, &needles);
 }
 
 /// 0.1 × 0.1 × 0.2 m of water at a spacing of 0.1 mm: 2 × 10⁹ particles, inside the 32-bit
