@@ -42,15 +42,17 @@ fn summary_counts(run: &Run) -> (usize, usize) {
     (number("particles"), number("triangles"))
 }
 
-/// A bad run: exit 2, exactly one line on stderr (`-q`: no summary), naming every `needle`.
-fn refused(run: &Run, needles: &[&str]) {
-    run.bad_input(needles);
+/// A bad run: exit 2, exactly one line on stderr (`-q`: no summary), naming every `needle`;
+/// the line.
+fn refused(run: &Run, needles: &[&str]) -> String {
+    let line = run.bad_input(needles);
     assert_eq!(
         run.stderr().lines().count(),
         1,
         "more than one line:\n{}",
         run.stderr()
     );
+    line
 }
 
 #[test]
@@ -80,21 +82,36 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
         &reconstruct(&sb, &["no_x.parquet", "--grid", grid, "-o", "b.ply", "-q"]),
         &["no_x.parquet", "missing column `x`"],
     );
-    // A frame that does not exist: the error says which do.
-    refused(
+    // A frame that does not exist: the error says which do, naming the directory once.
+    let line = refused(
         &reconstruct(
             &sb,
             &[frames, "--frame", "99", "--grid", grid, "-o", "c.ply", "-q"],
         ),
         &["frames", "frame 99 does not exist", "0..=4"],
     );
-    refused(
+    assert_eq!(line.matches(frames).count(), 1, "{line}");
+    let line = refused(
         &reconstruct(
             &sb,
             &[frames, "--frames", "7..9", "--grid", grid, "-o", "d", "-q"],
         ),
         &["frames", "no frames in 7..=9"],
     );
+    assert_eq!(line.matches(frames).count(), 1, "{line}");
+    // Frame 2 fitted onto `grid`, into `out`.
+    let frame2_onto = |grid: &str, out: &str| {
+        reconstruct(
+            &sb,
+            &[frames, "--frame", "2", "--grid", grid, "-o", out, "-q"],
+        )
+    };
+    // A grid that cannot be read, named once.
+    let line = refused(
+        &frame2_onto("none.grid", "c.ply"),
+        &["none.grid", "cannot read"],
+    );
+    assert_eq!(line.matches("none.grid").count(), 1, "{line}");
     // A grid built from another mesh (one vertex moved by 1 cm): the frames' recorded mesh
     // hash does not match it.
     let obj = std::fs::read_to_string(&run.mesh).unwrap();
@@ -103,19 +120,7 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
     let other_mesh = sb.write("other.obj", other);
     let other_grid = tank::preprocess(&sb, &other_mesh, 0.01, 0.04, "other.grid");
     refused(
-        &reconstruct(
-            &sb,
-            &[
-                frames,
-                "--frame",
-                "2",
-                "--grid",
-                other_grid.to_str().unwrap(),
-                "-o",
-                "e.ply",
-                "-q",
-            ],
-        ),
+        &frame2_onto(other_grid.to_str().unwrap(), "e.ply"),
         &["other.grid", "another mesh", "preprocess"],
     );
     // Frames that collided with a model, without --grid.
@@ -154,6 +159,22 @@ fn bad_input_is_refused_with_one_line_and_no_output() {
             .all(|f| !f.contains(".tmp") && !f.ends_with(".ply")),
         "{files:?}"
     );
+}
+
+/// A directory without frame files (`--all`) says so, naming the directory once (it used to
+/// say `no frames in 0..=4294967295`, the directory twice).
+#[test]
+fn a_directory_without_frames_is_refused_saying_so() {
+    let sb = Sandbox::new();
+    std::fs::create_dir(sb.path("empty")).unwrap();
+    sb.write("empty/notes.txt", "not a frame");
+    let line = refused(
+        &reconstruct(&sb, &["empty", "--all", "--no-fit", "-o", "out", "-q"]),
+        &["empty: the directory holds no frame_NNNNNN.parquet files"],
+    );
+    assert_eq!(line.matches("empty").count(), 1, "{line}");
+    assert!(!line.contains("4294967295"), "{line}");
+    assert!(!sb.path("out").exists());
 }
 
 #[test]

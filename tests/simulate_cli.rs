@@ -105,11 +105,21 @@ fn assert_same_frames(a: &Path, b: &Path) {
     }
 }
 
+/// `needle` occurs exactly once in `line` (a file named once, not by each layer of context).
+fn once(line: &str, needle: &str) {
+    assert_eq!(
+        line.matches(needle).count(),
+        1,
+        "`{needle}` not once in `{line}`"
+    );
+}
+
 #[test]
 fn missing_scene_is_refused() {
     let sb = Sandbox::new();
     let run = sb.run(SIMULATE, &["nope.toml", "-o", "out"], None);
-    refused(&sb, &run, &["nope.toml"]);
+    let line = refused(&sb, &run, &["nope.toml", "No such file"]);
+    once(&line, "nope.toml");
 }
 
 #[test]
@@ -120,11 +130,12 @@ fn misspelt_scene_key_is_refused_with_its_line() {
     });
     let g = grid(&sb, &sb.path("small_tank.obj"), "tank.grid", 0.04);
     let run = simulate(&sb, &scene, "out", &g, &[]);
-    refused(
+    let line = refused(
         &sb,
         &run,
         &["small_dam.toml", "physics.viscosty", "viscosity"],
     );
+    once(&line, "small_dam.toml");
 }
 
 #[test]
@@ -166,12 +177,110 @@ fn grid_band_below_collision_distance_is_refused() {
     let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| t);
     // d = h = 2 × 0.02 m = 0.04 m; a band of 0.02 m leaves half the band unanswered.
     let g = grid(&sb, &sb.path("small_tank.obj"), "thin.grid", 0.02);
-    let run = simulate(&sb, &scene, "out", &g, &[]);
+    // The hint is one command, whole between its back-quotes.
+    let line = refused_then_rebuilt(
+        &sb,
+        &scene,
+        &g,
+        &["thin.grid", "band", "collision.distance", "--band 0.04`"],
+    );
+    once(&line, "small_dam.toml");
+}
+
+/// `simulate` refuses `grid` for `scene` (as [`refused`]); the one command its hint quotes,
+/// pasted as it is, builds a grid that `simulate` then accepts. The refusal's line.
+fn refused_then_rebuilt(sb: &Sandbox, scene: &Path, grid: &Path, needles: &[&str]) -> String {
+    let line = refused(sb, &simulate(sb, scene, "out", grid, &[]), needles);
+    rebuild_as_told(sb, &line);
+    simulate(sb, scene, "out", grid, &[]).ok();
+    line
+}
+
+/// Runs the one `preprocess ...` command quoted in `line` (the sandbox's paths hold no spaces).
+fn rebuild_as_told(sb: &Sandbox, line: &str) {
+    assert_eq!(
+        line.matches('`').count(),
+        2,
+        "not one quoted command: {line}"
+    );
+    let command = line.split('`').nth(1).unwrap();
+    let words: Vec<&str> = command.split_whitespace().collect();
+    assert_eq!(words[0], "preprocess", "{line}");
+    let mut args = words[1..].to_vec();
+    args.push("-q");
+    sb.run(PREPROCESS, &args, None).ok();
+}
+
+#[test]
+fn missing_or_broken_grid_is_refused_with_the_command_that_builds_it() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| t);
+    let missing = sb.path("missing.grid");
+    let needles = [
+        "missing.grid",
+        "does not exist",
+        "build it with `preprocess",
+    ];
+    refused_then_rebuilt(&sb, &scene, &missing, &needles);
+
+    std::fs::remove_dir_all(sb.path("out")).unwrap();
+    let broken = sb.write("broken.grid", "not a grid");
+    let needles = ["broken.grid", "not a floodsph grid file", "small_tank.obj"];
+    refused_then_rebuilt(&sb, &scene, &broken, &needles);
+}
+
+#[test]
+fn grid_without_volume_map_is_refused_with_one_command() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("method = \"distance\"", "method = \"volume-map\"")
+    });
+    let g = grid(&sb, &sb.path("small_tank.obj"), "plain.grid", 0.04);
+    let needles = [
+        "plain.grid",
+        "no volume map",
+        "--support-radius 0.04 --fluid-side inside`",
+    ];
+    refused_then_rebuilt(&sb, &scene, &g, &needles);
+}
+
+/// 0.1 × 0.1 × 0.2 m of water at a spacing of 0.1 mm: 2 × 10⁹ particles, inside the 32-bit
+/// id limit, about 1.2 TiB. Refused from the count before any particle, mesh or grid is
+/// loaded (an allocation of 48 GB for the positions alone used to abort with exit 134).
+#[test]
+fn a_scene_too_large_for_memory_is_refused_before_allocating() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("particle_spacing = 0.02", "particle_spacing = 0.0001")
+    });
+    let g = tank_grid(&sb);
+    let started = Instant::now();
+    let line = refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &[]),
+        &[
+            "2000000000 particles",
+            "would need about 1.2 TiB",
+            "over --max-memory",
+            "particle_spacing",
+        ],
+    );
+    once(&line, "small_dam.toml");
+    assert!(started.elapsed() < Duration::from_secs(10), "{line}");
+
+    // A normal scene (250 particles, about 160 kB) under a limit set below it.
+    let scene = validation("small_dam.toml");
     refused(
         &sb,
-        &run,
-        &["thin.grid", "band", "collision.distance", "--band 0.04"],
+        &simulate(&sb, &scene, "out", &g, &["--max-memory", "10KiB"]),
+        &["250 particles", "over --max-memory 10.0 KiB"],
     );
+    refused(
+        &sb,
+        &simulate(&sb, &scene, "out", &g, &["--max-memory", "lots"]),
+        &["--max-memory", "`lots` is not a byte size"],
+    );
+    simulate(&sb, &scene, "out", &g, &["--max-memory", "1MiB"]).ok();
 }
 
 #[test]

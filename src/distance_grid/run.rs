@@ -41,21 +41,26 @@ pub fn build_grid_file(config: &BuildConfig) -> Result<(), CliError> {
             eprintln!("{line}");
         }
     };
-    let origin = |given: bool, default: &'static str| match (given, config.support_radius) {
-        (true, _) => "given",
+    // Each value the build uses, with where it came from; h only when given (without it no
+    // volume map is built, and the defaults are fixed lengths, not a support radius).
+    let origin = |given: bool, flag: &'static str, default: &'static str| match (
+        given,
+        config.support_radius,
+    ) {
+        (true, _) => flag,
         (false, Some(_)) => default,
-        (false, None) => "default without --support-radius",
+        (false, None) => "default",
     };
     let map = match config.support_radius {
-        Some(h) => format!(", volume map for support radius h = {h} m"),
+        Some(h) => format!(", volume map for support radius h = {h} m (--support-radius)"),
         None => String::new(),
     };
     say(format!(
         "preprocess: band {} m ({}), cell size {} m ({}){map}",
         config.params.band,
-        origin(config.band_given, "default: h"),
+        origin(config.band_given, "--band", "default: h"),
         config.params.cell_size,
-        origin(config.cell_size_given, "default: h/2"),
+        origin(config.cell_size_given, "--cell-size", "default: h/2"),
     ));
     // Fail before the expensive part if the output cannot be written there.
     if !is_stdio(&config.output) {
@@ -211,51 +216,4 @@ pub fn probe(grid: &Path, points: &Path, out: &mut impl Write) -> Result<usize, 
     }
     out.flush().map_err(write)?;
     Ok(count)
-}
-
-/// Parses a byte count: a number with an optional unit `B`, `K`/`KiB`, `M`/`MiB`, `G`/`GiB`,
-/// `T`/`TiB` (powers of 1024) or `KB`, `MB`, `GB`, `TB` (powers of 1000), case-insensitive.
-pub fn parse_bytes(text: &str) -> Result<u64, String> {
-    let t = text.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
-        .unwrap_or(t.len());
-    let (number, unit) = t.split_at(split);
-    let factor: f64 = match unit.trim().to_ascii_lowercase().as_str() {
-        "" | "b" => 1.0,
-        "k" | "kib" => 1024.0,
-        "m" | "mib" => 1024f64.powi(2),
-        "g" | "gib" => 1024f64.powi(3),
-        "t" | "tib" => 1024f64.powi(4),
-        "kb" => 1e3,
-        "mb" => 1e6,
-        "gb" => 1e9,
-        "tb" => 1e12,
-        _ => f64::NAN,
-    };
-    let value: f64 = number.parse().unwrap_or(f64::NAN) * factor;
-    if (1.0..1.8e19).contains(&value) {
-        Ok(value as u64)
-    } else {
-        Err(format!(
-            "`{text}` is not a byte size (expected a positive number with an optional unit, like 4GiB, 512MiB or 1000000)"
-        ))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn byte_sizes() {
-        assert_eq!(parse_bytes("4GiB"), Ok(4 << 30));
-        assert_eq!(parse_bytes("4 g"), Ok(4 << 30));
-        assert_eq!(parse_bytes("1.5MiB"), Ok(3 << 19));
-        assert_eq!(parse_bytes("2GB"), Ok(2_000_000_000));
-        assert_eq!(parse_bytes("1000"), Ok(1000));
-        assert!(parse_bytes("-1G").is_err());
-        assert!(parse_bytes("lots").is_err());
-        assert!(parse_bytes("0").is_err());
-    }
 }
