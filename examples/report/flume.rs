@@ -132,29 +132,6 @@ impl Flume {
         )
     }
 
-    /// The tank as an OBJ (8 vertices, 12 outward triangles, Z up): the scene's model.
-    fn tank_obj(&self) -> String {
-        let (l, w, h) = (self.tank_length, self.width(), self.tank_height);
-        let mut text = String::from("# closed box tank of the report's quasi-2-D dam break\n");
-        for (x, y, z) in [
-            (0.0, 0.0, 0.0),
-            (l, 0.0, 0.0),
-            (l, w, 0.0),
-            (0.0, w, 0.0),
-            (0.0, 0.0, h),
-            (l, 0.0, h),
-            (l, w, h),
-            (0.0, w, h),
-        ] {
-            text.push_str(&format!("v {x} {y} {z}\n"));
-        }
-        text.push_str(
-            "f 1 4 3\nf 1 3 2\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\n\
-             f 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\nf 2 3 7\nf 2 7 6\n",
-        );
-        text
-    }
-
     /// Runs the scene, calling `observe` after every step and once at t = 0 (`sample` true);
     /// samples land every `sample_interval` s. `probe`: a box (m) whose collider impulse each
     /// step reports.
@@ -166,7 +143,9 @@ impl Flume {
         mut observe: impl FnMut(&Step, &Particles),
     ) -> Result<RunStats, String> {
         let mesh = scratch.join("tank.obj");
-        std::fs::write(&mesh, self.tank_obj()).map_err(|e| format!("{}: {e}", mesh.display()))?;
+        let size = Vec3::new(self.tank_length, self.width(), self.tank_height);
+        let obj = box_obj("closed box tank of the report's quasi-2-D dam break", size);
+        std::fs::write(&mesh, obj).map_err(|e| format!("{}: {e}", mesh.display()))?;
         let file = scratch.join("flume.toml");
         let scene = Scene::parse(&self.scene_text(), &file).map_err(|e| e.to_string())?;
         let collision = scene
@@ -277,9 +256,42 @@ impl Flume {
     }
 }
 
+/// A closed box `[0, size]` as an OBJ (8 vertices, 12 outward triangles, Z up), headed by
+/// `# comment`: the tank model of a generated scene (`fluid_side = "inside"`).
+pub fn box_obj(comment: &str, size: Vec3) -> String {
+    let (l, w, h) = (size.x, size.y, size.z);
+    let mut text = format!("# {comment}\n");
+    for (x, y, z) in [
+        (0.0, 0.0, 0.0),
+        (l, 0.0, 0.0),
+        (l, w, 0.0),
+        (0.0, w, 0.0),
+        (0.0, 0.0, h),
+        (l, 0.0, h),
+        (l, w, h),
+        (0.0, w, h),
+    ] {
+        text.push_str(&format!("v {x} {y} {z}\n"));
+    }
+    text.push_str(
+        "f 1 4 3\nf 1 3 2\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\n\
+         f 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\nf 2 3 7\nf 2 7 6\n",
+    );
+    text
+}
+
 /// `(x, y)` rows of a reference CSV in `tests/data/reference/` (`#` lines and the header
 /// skipped; the first two columns).
 pub fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+    Ok(reference_rows(path, 2)?
+        .into_iter()
+        .map(|r| (r[0], r[1]))
+        .collect())
+}
+
+/// The first `columns` numbers of every row of a reference CSV (`#` lines and the header
+/// skipped); an error for a row with fewer, or for no rows.
+pub fn reference_rows(path: &Path, columns: usize) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut rows = Vec::new();
     for (n, line) in text
@@ -288,17 +300,19 @@ pub fn reference_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
         .filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty())
         .skip(1)
     {
-        let mut cells = line.split(',').map(|c| c.trim().parse::<f64>());
-        match (cells.next(), cells.next()) {
-            (Some(Ok(x)), Some(Ok(y))) => rows.push((x, y)),
-            _ => {
-                return Err(format!(
-                    "{}:{}: expected two numbers, got `{line}`",
-                    path.display(),
-                    n + 1
-                ))
-            }
+        let row: Vec<f64> = line
+            .split(',')
+            .take(columns)
+            .map_while(|c| c.trim().parse::<f64>().ok())
+            .collect();
+        if row.len() < columns {
+            return Err(format!(
+                "{}:{}: expected {columns} numbers, got `{line}`",
+                path.display(),
+                n + 1
+            ));
         }
+        rows.push(row);
     }
     if rows.is_empty() {
         return Err(format!("{}: no data rows", path.display()));

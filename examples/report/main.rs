@@ -23,6 +23,7 @@ mod equation_of_state;
 mod fit;
 mod flume;
 mod hydrostatic;
+mod lobovsky;
 mod neighbour_search;
 mod page;
 /// The benchmarks' particle sets and CPU clock, declared once for the cases that share bench
@@ -60,6 +61,7 @@ const CASES: &[Case] = &[
     ("default_scene", default_scene::run),
     ("dam_break", dam_break::run),
     ("wall_pressure", wall_pressure::run),
+    ("lobovsky", lobovsky::run),
     ("hydrostatic", hydrostatic::run),
     ("viscosity", viscosity::run),
     ("equation_of_state", equation_of_state::run),

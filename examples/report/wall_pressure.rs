@@ -32,14 +32,14 @@ const H: f64 = 0.6;
 const SENSOR_HEIGHT: f64 = 0.2;
 /// Height of the transducer's face over H (the wall patch whose force is measured).
 const PATCH: f64 = 0.1;
-/// Bin width of the sensor signal in τ = t √(g / H).
-const BIN: f64 = 0.02;
+/// Bin width of the sensor signal in τ = t √(g / H) (also the `lobovsky` case's).
+pub const BIN: f64 = 0.02;
 /// Simulated up to this τ (the references end at 7.36).
 const TAU_END: f64 = 7.4;
 /// The first impact is looked for in τ ∈ [2, 4.5), the second (the plunging wave's) after it.
-const FIRST_IMPACT: (f64, f64) = (2.0, 4.5);
+pub const FIRST_IMPACT: (f64, f64) = (2.0, 4.5);
 /// The impact time: the first τ the signal exceeds this p/(ρgH).
-const ARRIVAL_LEVEL: f64 = 0.1;
+pub const ARRIVAL_LEVEL: f64 = 0.1;
 
 const REFERENCES: [(&str, &str); 2] = [
     (
@@ -166,7 +166,7 @@ fn run_resolution(ctx: &Context, h_over_s: f64) -> Result<Run, String> {
 }
 
 /// The largest value in `τ ∈ [from, to)`: (value, τ).
-fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
+pub fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
     curve.iter().filter(|(t, _)| *t >= from && *t < to).fold(
         (f64::MIN, f64::NAN),
         |best, &(t, p)| {
@@ -180,7 +180,7 @@ fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
 }
 
 /// The first τ at which `curve` (sorted) exceeds [`ARRIVAL_LEVEL`].
-fn arrival(curve: &[(f64, f64)]) -> f64 {
+pub fn arrival(curve: &[(f64, f64)]) -> f64 {
     curve
         .iter()
         .find(|(_, p)| *p > ARRIVAL_LEVEL)

@@ -7,7 +7,8 @@
 //! `object` (string), `fx`, `fy`, `fz` (f64, N: the force of the water on the object). Both
 //! carry key-value metadata: `floodsph.units` (column → unit, JSON), `floodsph.scene_hash`,
 //! and for the gauges `floodsph.gauges` (the gauges' definitions, JSON). pandas reads each in one
-//! call: `pd.read_parquet("OUT/_gauges.parquet")`.
+//! call: `pd.read_parquet("OUT/_gauges.parquet")`; in Rust, [`read_f64_columns`] reads either
+//! file's f64 columns back.
 
 use super::{GaugeRecorder, LoadRecorder};
 use crate::atomic_file::AtomicFile;
@@ -19,6 +20,7 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -158,4 +160,39 @@ fn write(
     writer.write(&batch).map_err(encode_error)?;
     let file = writer.into_inner().map_err(encode_error)?;
     file.commit().map_err(write_error)
+}
+
+/// The f64 columns of a history file (`_gauges.parquet`: `time` and every gauge's; `_loads.parquet`:
+/// `time`, `fx`, `fy`, `fz`), by name, all row groups in order. The other columns (`frame`,
+/// `object`) are left out.
+pub fn read_f64_columns(path: &Path) -> Result<HashMap<String, Vec<f64>>, FramesError> {
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| FramesError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let not_parquet = |source| FramesError::NotParquet {
+        name: name.clone(),
+        source,
+    };
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(not_parquet)?
+        .build()
+        .map_err(not_parquet)?;
+    let mut columns: HashMap<String, Vec<f64>> = HashMap::new();
+    for batch in reader {
+        let batch = batch.map_err(|e| FramesError::Invalid {
+            name: name.clone(),
+            message: e.to_string(),
+        })?;
+        for (field, array) in batch.schema().fields().iter().zip(batch.columns()) {
+            if let Some(values) = array.as_any().downcast_ref::<Float64Array>() {
+                columns
+                    .entry(field.name().clone())
+                    .or_default()
+                    .extend_from_slice(values.values());
+            }
+        }
+    }
+    Ok(columns)
 }

@@ -188,22 +188,5 @@ pub fn read_frames(dir: &Path) -> Vec<floodsph::frames::FrameData> {
 
 /// Every f64 column of a Parquet file, by name (other columns left out).
 pub fn f64_columns(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
-    let file = std::fs::File::open(path).unwrap();
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-        .unwrap()
-        .build()
-        .unwrap();
-    let mut columns: std::collections::HashMap<String, Vec<f64>> = Default::default();
-    for batch in reader {
-        let batch = batch.unwrap();
-        for (field, array) in batch.schema().fields().iter().zip(batch.columns()) {
-            if let Some(values) = array.as_any().downcast_ref::<arrow_array::Float64Array>() {
-                columns
-                    .entry(field.name().clone())
-                    .or_default()
-                    .extend_from_slice(values.values());
-            }
-        }
-    }
-    columns
+    floodsph::gauges::files::read_f64_columns(path).unwrap()
 }
