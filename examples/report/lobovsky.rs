@@ -3,11 +3,12 @@
 //! Struct. 48, 407-434), case H = 300 mm (tests/data/reference/lobovsky_2014_H300_*.csv and
 //! their README), as `p / (ρ g H)` against `τ = t √(g / H)`.
 //!
-//! Setup (the reference README): a closed tank 1610 mm long, 150 mm wide, 600 mm high (a box
-//! model, fluid inside), a water column 600 mm long and 300 mm high over the full width against
-//! the upstream wall, dry bed; pressure gauges (`[[gauge]] kind = "pressure"`, docs/scene.md)
-//! at the points of the sensors S1-S4 on the downstream wall's face (x = 1610 mm), on the
-//! centre-line, at z = 3, 15, 30, 80 mm. The scene is written as TOML and run by
+//! Setup (the reference README; the scene and its run: [`gauged_tank`](crate::gauged_tank)): a
+//! closed tank 1610 mm long, 150 mm wide, 600 mm high (a box model, fluid inside), a water
+//! column 600 mm long and 300 mm high over the full width against the upstream wall, dry bed;
+//! pressure gauges (`[[gauge]] kind = "pressure"`, docs/scene.md) at the points of the sensors
+//! S1-S4 on the downstream wall's face (x = 1610 mm), on the centre-line, at z = 3, 15, 30,
+//! 80 mm. The scene is written as TOML and run by
 //! `floodsph::simulation::run`, as `simulate` runs it, at several resolutions H/s, with each of
 //! the three wall models: the volume-map walls (`collision.method = "volume-map"`, Bender et al.
 //! 2019; with it the scene defaults to the continuity density with δ-SPH and the lattice
@@ -26,18 +27,13 @@
 //! Not here: air (which cushions the real impact), the gate, a sensor's finite face (a gauge
 //! is the SPH interpolation at a point, over a ball of radius h).
 
-use crate::flume::{self, box_obj, G};
+use crate::flume::{self, G};
+use crate::gauged_tank::{bin_means, Tank};
 use crate::page::{sig, Context, Figure, Section, Series, Style};
-use crate::scene_runs;
 use crate::wall_pressure::{arrival, peak, ARRIVAL_LEVEL, BIN, FIRST_IMPACT};
-use floodsph::cli::chain;
-use floodsph::collision::FluidSide;
-use floodsph::distance_grid::GridParams;
 use floodsph::geometry::Vec3;
 use floodsph::scene::Scene;
-use floodsph::simulation::{self, RunOptions, SimulationError};
 use std::path::Path;
-use std::time::Instant;
 
 /// The column height H, m, and ρ (the scenes' default rest density), kg/m³.
 const H: f64 = 0.3;
@@ -64,8 +60,6 @@ const PEAK_SENSORS: [usize; 3] = [0, 2, 3];
 const TARGET_TIME: f64 = 0.1;
 const TARGET_PEAK: f64 = 0.3;
 const TARGET_BAND: f64 = 0.5;
-/// Frames per second of the runs (the frames are not read: the gauges are).
-const FPS: f64 = 10.0;
 
 /// The experiments: a curve per sensor (S2: the median), S2's band `(τ, 2.5 %, 97.5 %)`.
 struct Reference {
@@ -128,31 +122,6 @@ struct Score {
     band_wet: f64,
 }
 
-/// Box-filter means over bins `[kΔ, (k+1)Δ)` of τ, a sample weighted by the time since the one
-/// before (a gauge sample closes the step that ends at it); `(bin centre, mean)`.
-fn bin_means(tau: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
-    let mut out = Vec::new();
-    let (mut sum, mut span, mut bin) = (0.0, 0.0, 0u64);
-    for k in 1..tau.len() {
-        let dt = tau[k] - tau[k - 1];
-        // A step landing exactly on a bin's end belongs to that bin.
-        let b = ((tau[k] - 1e-9 * BIN) / BIN).floor().max(0.0) as u64;
-        while b > bin {
-            if span > 0.0 {
-                out.push(((bin as f64 + 0.5) * BIN, sum / span));
-            }
-            (sum, span) = (0.0, 0.0);
-            bin += 1;
-        }
-        sum += values[k] * dt;
-        span += dt;
-    }
-    if span > 0.0 {
-        out.push(((bin as f64 + 0.5) * BIN, sum / span));
-    }
-    out
-}
-
 /// The binned value over the bin holding `tau`, `None` outside the record.
 fn bin_at(binned: &[(f64, f64)], tau: f64) -> Option<f64> {
     let k = binned.partition_point(|b| b.0 + 0.5 * BIN <= tau);
@@ -186,88 +155,41 @@ fn score(curves: &[Vec<(f64, f64)>], reference: &Reference) -> Score {
     }
 }
 
-/// The scene of one run: the tank, the column, the gauges; every other value the default.
-fn scene_text(method: &str, s: f64, duration: f64) -> String {
+/// The tank, the column and the gauges at spacing `s`, run for `duration` s.
+fn tank(s: f64, duration: f64) -> Tank {
     let (l, w, h) = TANK;
-    let m = 4.0 * s;
-    let mut text = format!(
-        "[simulation]\nduration = {duration}\nfps = {FPS}\nparticle_spacing = {s}\n\n\
-         [domain]\nmin = [{n}, {n}, {n}]\nmax = [{}, {}, {}]\n\n\
-         [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [{COLUMN_LENGTH}, {w}, {H}]\n\n\
-         [model]\nmesh = \"tank.obj\"\nup_axis = \"z\"\nfluid_side = \"inside\"\n\n\
-         [collision]\nmethod = \"{method}\"\n\n\
-         [output]\ncolumns = [\"frame\", \"time\", \"id\", \"x\", \"y\", \"z\"]\n",
-        l + m,
-        w + m,
-        h + m,
-        n = -m,
-    );
-    for (name, z) in SENSORS {
+    Tank {
+        size: Vec3::new(l, w, h),
+        column: Vec3::new(COLUMN_LENGTH, w, H),
+        spacing: s,
+        duration,
         // On the downstream wall's face itself, as the transducers are.
-        text.push_str(&format!(
-            "\n[[gauge]]\nname = \"{name}\"\nkind = \"pressure\"\nposition = [{l}, {}, {z}]\n",
-            0.5 * w
-        ));
-    }
-    text
-}
-
-fn parse(dir: &Path, method: &str, s: f64, duration: f64) -> Result<Scene, String> {
-    Scene::parse(&scene_text(method, s, duration), &dir.join("lobovsky.toml"))
-        .map_err(|e| chain(&e))
-}
-
-/// Runs `METHODS[method]` in `dir` (which holds the tank and its grid) and reads its gauges.
-fn run_method(dir: &Path, method: usize, h_over_s: f64, duration: f64) -> Result<Run, String> {
-    let scale = (G / H).sqrt();
-    let scene = parse(dir, METHODS[method], H / h_over_s, duration)?;
-    let output = dir.join(METHODS[method]);
-    let options = RunOptions {
-        output: output.clone(),
-        grid: Some(dir.join("tank.grid")),
-        resume: false,
-        quiet: true,
-    };
-    let started = Instant::now();
-    let (particles, steps, wall, blow_up) = match simulation::run(&scene, &options) {
-        Ok(summary) => (
-            summary.particles_initial,
-            summary.steps,
-            summary.wall_time.as_secs_f64(),
-            None,
-        ),
-        Err(SimulationError::BlowUp {
-            time, step, reason, ..
-        }) => (
-            scene.fluid_positions().len(),
-            step,
-            started.elapsed().as_secs_f64(),
-            Some((time * scale, reason)),
-        ),
-        Err(e) => return Err(format!("{}: {}", METHODS[method], chain(&e))),
-    };
-    let columns = scene_runs::gauges(&output)?;
-    let time = columns
-        .get("time")
-        .ok_or("_gauges.parquet: no time column")?;
-    let tau: Vec<f64> = time.iter().map(|t| t * scale).collect();
-    let (mut binned, mut raw_peak) = (Vec::new(), Vec::new());
-    for (name, _) in SENSORS {
-        let p: Vec<f64> = columns
-            .get(name)
-            .ok_or_else(|| format!("_gauges.parquet: no column {name}"))?
+        gauges: SENSORS
             .iter()
-            .map(|p| p / (RHO * G * H))
-            .collect();
+            .map(|&(name, z)| (name.to_string(), Vec3::new(l, 0.5 * w, z)))
+            .collect(),
+    }
+}
+
+/// Runs `METHODS[method]` in `dir` (prepared by [`Tank::prepare`]) and bins its gauges.
+fn run_method(dir: &Path, tank: &Tank, method: usize, h_over_s: f64) -> Result<Run, String> {
+    let scale = (G / H).sqrt();
+    let run = tank.run(dir, METHODS[method])?;
+    let tau: Vec<f64> = run.time.iter().map(|t| t * scale).collect();
+    let (mut binned, mut raw_peak) = (Vec::new(), Vec::new());
+    for pressure in &run.pressure {
+        let p: Vec<f64> = pressure.iter().map(|p| p / (RHO * G * H)).collect();
         let samples: Vec<(f64, f64)> = tau.iter().copied().zip(p.iter().copied()).collect();
         raw_peak.push(peak(&samples, FIRST_IMPACT.0, FIRST_IMPACT.1));
-        binned.push(bin_means(&tau, &p));
+        binned.push(bin_means(&tau, &p, BIN));
     }
-    // The frames are not needed; the scratch directory is removed with the case anyway.
-    let _ = std::fs::remove_dir_all(&output);
+    let blow_up = run.blow_up.map(|(t, reason)| (t * scale, reason));
     eprintln!(
-        "lobovsky: {} H/s = {h_over_s}: {particles} particles, {steps} steps, {wall:.1} s{}",
+        "lobovsky: {} H/s = {h_over_s}: {} particles, {} steps, {:.1} s{}",
         METHODS[method],
+        run.particles,
+        run.steps,
+        run.wall,
         blow_up
             .as_ref()
             .map_or(String::new(), |b| format!(", blew up at τ = {:.2}", b.0))
@@ -275,13 +197,13 @@ fn run_method(dir: &Path, method: usize, h_over_s: f64, duration: f64) -> Result
     Ok(Run {
         method,
         h_over_s,
-        particles,
-        steps,
-        wall,
+        particles: run.particles,
+        steps: run.steps,
+        wall: run.wall,
         blow_up,
         binned,
         raw_peak,
-        scene,
+        scene: run.scene,
     })
 }
 
@@ -289,30 +211,19 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     let reference = Reference::load(ctx)?;
     // H/s = 12 is s = 25 mm, 6 particles across the tank: the CI size.
     let resolutions: Vec<f64> = ctx.pick(vec![12.0], vec![16.0, 24.0, 32.0]);
-    let scale = (G / H).sqrt();
-    // Whole frames up to one bin past the record's end.
-    let duration = ((reference.end() + BIN) / scale * FPS).ceil() / FPS;
+    // One bin past the record's end.
+    let duration = (reference.end() + BIN) / (G / H).sqrt();
     let mut runs = Vec::new();
     let mut grid_seconds = Vec::new();
     for &h_over_s in &resolutions {
         let scratch = ctx.scratch()?;
-        let dir = scratch.path();
-        let mesh = dir.join("tank.obj");
-        let obj = box_obj(
+        let tank = tank(H / h_over_s, duration);
+        grid_seconds.push(tank.prepare(
+            scratch.path(),
             "Lobovsky et al. 2014 tank, 1610 x 150 x 600 mm",
-            Vec3::new(TANK.0, TANK.1, TANK.2),
-        );
-        std::fs::write(&mesh, obj).map_err(|e| format!("{}: {e}", mesh.display()))?;
-        let scene = parse(dir, METHODS[0], H / h_over_s, duration)?;
-        let params = GridParams::for_support_radius(scene.physics.support_radius);
-        grid_seconds.push(scene_runs::build_grid_with_map(
-            &scene,
-            params,
-            Some(FluidSide::Inside),
-            &dir.join("tank.grid"),
         )?);
         for method in 0..METHODS.len() {
-            runs.push(run_method(dir, method, h_over_s, duration)?);
+            runs.push(run_method(scratch.path(), &tank, method, h_over_s)?);
         }
     }
     report(ctx, &reference, &runs, &resolutions, &grid_seconds)

@@ -22,6 +22,7 @@ mod equation_of_state;
 #[path = "../../benches/common/fit.rs"]
 mod fit;
 mod flume;
+mod gauged_tank;
 mod hydrostatic;
 mod lobovsky;
 mod neighbour_search;

@@ -18,13 +18,19 @@
 //!   kernel of Eq 4 (support h), 0 when no particle is within h (a dry sensor), mid-slab. It
 //!   shows the wall density deficit: next to a push-out wall the clamped Tait pressure is 0.
 //!
-//! Not here: boundary particles or δ-SPH (what the reference codes use), the gate, air.
+//! Then the same flume with the walls that carry pressure ([`gauge`]): the volume-map walls
+//! (Bender et al. 2019, with the continuity density and δ-SPH they default to), the sensor a
+//! pressure gauge at the wall point, its first peak against the measured one.
+//!
+//! Not here: boundary particles (what the reference codes use), the gate, air.
 
 use crate::flume::{self, Flume, G};
 use crate::page::{sig, Context, Figure, Section, Series, Style};
 use floodsph::geometry::Vec3;
 use floodsph::kernels::Kernels;
 use floodsph::particles::Particles;
+
+mod gauge;
 
 /// Column height H, m (Buchner 2002).
 const H: f64 = 0.6;
@@ -213,6 +219,34 @@ struct Metrics {
     rms: Vec<(f64, usize)>,
 }
 
+/// The table's columns of [`Metrics::cells`].
+const METRIC_HEADER: [&str; 4] = [
+    "arrival τ",
+    "first peak p/ρgH at τ",
+    "per-step peak",
+    "second peak",
+];
+
+impl Metrics {
+    /// Arrival, first peak, `raw` (the per-step peak) and second peak, formatted.
+    fn cells(&self, raw: (f64, f64)) -> Vec<String> {
+        vec![
+            format!("{:.2}", self.arrival),
+            format!("{:.2} at {:.2}", self.first.0, self.first.1),
+            format!("{:.2} at {:.2}", raw.0, raw.1),
+            format!("{:.2} at {:.2}", self.second.0, self.second.1),
+        ]
+    }
+
+    /// `RMS (points)` against each reference.
+    fn rms_cells(&self) -> Vec<String> {
+        self.rms
+            .iter()
+            .map(|(rms, points)| format!("{} ({points})", sig(*rms, 2)))
+            .collect()
+    }
+}
+
 fn metrics(signal: &[(f64, f64)], references: &[(&str, Vec<(f64, f64)>)]) -> Metrics {
     Metrics {
         arrival: arrival(signal),
@@ -304,16 +338,9 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
                 format!("{}", run.h_over_s),
                 format!("{}", run.stats.particles),
                 MEASURES[m].to_string(),
-                format!("{:.2}", mt.arrival),
-                format!("{:.2} at {:.2}", mt.first.0, mt.first.1),
-                format!("{:.2} at {:.2}", raw.0, raw.1),
-                format!("{:.2} at {:.2}", mt.second.0, mt.second.1),
             ];
-            cells.extend(
-                mt.rms
-                    .iter()
-                    .map(|(rms, points)| format!("{} ({points})", sig(*rms, 2))),
-            );
+            cells.extend(mt.cells(raw));
+            cells.extend(mt.rms_cells());
             cells.push(format!("{:.1}", run.stats.wall_seconds));
             cells.push(format!("{:.1}", run.stats.particle_steps as f64 / 1e6));
             table.push(cells);
@@ -389,15 +416,8 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         flume::list(&resolutions),
         scene.physics.equation_of_state.speed_of_sound(),
     ));
-    let mut header = vec![
-        "H/s",
-        "particles",
-        "measure",
-        "arrival τ",
-        "first peak p/ρgH at τ",
-        "per-step peak",
-        "second peak",
-    ];
+    let mut header = vec!["H/s", "particles", "measure"];
+    header.extend(METRIC_HEADER);
     let rms_labels: Vec<String> = references
         .iter()
         .map(|(l, _)| format!("RMS vs {l}"))
@@ -519,6 +539,14 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         ),
     );
     section.text(explanation(&runs, &references));
+    gauge::run(
+        ctx,
+        &resolutions,
+        &references,
+        &reference_csv,
+        &reference_first,
+        &mut section,
+    )?;
     Ok(section)
 }
 
