@@ -12,17 +12,23 @@
 //! `flume.rs` (the `dam_break` and `wall_pressure` cases) does the same for a generated
 //! quasi-2-D flume with a wall probe; this one runs the bundled scene files as they are.
 //!
-//! Not here: meshes other than a box (the tank is the mesh's bounding box), frames, resuming.
+//! [`run_with_grid`] runs the same loop with the walls a scene's `[collision] method` names,
+//! read from a grid file as `simulate` reads them (the volume-map walls of the `hydrostatic`
+//! case).
+//!
+//! Not here: meshes other than a box for [`run`] (the tank is the mesh's bounding box), frames,
+//! resuming.
 
 use floodsph::cli::chain;
 use floodsph::collision::shapes::AabbField;
-use floodsph::collision::{DistanceCollider, DistanceConfig};
+use floodsph::collision::{Collider, DistanceCollider, DistanceConfig};
 use floodsph::geometry::Vec3;
 use floodsph::mesh::{load_obj, ObjOptions};
 use floodsph::particles::Particles;
 use floodsph::scene::Scene;
 use floodsph::simulation::{blow_up, land_on, setup};
 use floodsph::solver::{Solver, StepStats};
+use std::path::Path;
 use std::time::Instant;
 
 /// What a run did.
@@ -51,7 +57,7 @@ impl RunInfo {
 pub fn run(
     scene: &Scene,
     end: f64,
-    mut observe: impl FnMut(f64, &Particles, &StepStats),
+    observe: impl FnMut(f64, &Particles, &StepStats),
 ) -> Result<RunInfo, String> {
     let (model, collision) = match (&scene.model, &scene.collision) {
         (Some(m), Some(c)) => (m, c),
@@ -80,6 +86,37 @@ pub fn run(
     };
     let collider = DistanceCollider::new(&field, model.fluid_side, config)
         .map_err(|e| format!("collider: {}", chain(&e)))?;
+    let particles = Particles::at_rest(scene.fluid_positions(), scene.physics.rest_density);
+    step(scene, &collider, particles, end, observe)
+}
+
+/// [`run`] with the walls the scene's `[collision] method` names, over the grid file `grid`
+/// (`scene_runs::build_grid_with_map` builds it with the volume map the volume-map walls
+/// read), set up as `simulate` sets them up (`simulation::setup`): its obstacle and collider,
+/// the initial densities (hydrostatic with the continuity density), the walls in the sums.
+pub fn run_with_grid(
+    scene: &Scene,
+    grid: &Path,
+    end: f64,
+    observe: impl FnMut(f64, &Particles, &StepStats),
+) -> Result<RunInfo, String> {
+    let obstacle = setup::load_obstacle(scene, Some(grid)).map_err(|e| chain(&e))?;
+    let collider = setup::collider(scene, obstacle.as_ref()).map_err(|e| chain(&e))?;
+    let positions = scene.fluid_positions();
+    let densities = setup::initial_densities(scene, &positions);
+    let mut particles = Particles::at_rest(positions, scene.physics.rest_density);
+    particles.density = densities;
+    step(scene, collider.as_ref(), particles, end, observe)
+}
+
+/// Steps `particles` to `end` with `collider` (its walls in the sums, if it has any).
+fn step(
+    scene: &Scene,
+    collider: &dyn Collider,
+    mut particles: Particles,
+    end: f64,
+    mut observe: impl FnMut(f64, &Particles, &StepStats),
+) -> Result<RunInfo, String> {
     let params = setup::fluid_parameters(scene);
     let speed_of_sound = params.equation_of_state.speed_of_sound();
     let mut solver = Solver::new(
@@ -89,11 +126,10 @@ pub fn run(
         scene.domain.max(),
     )
     .map_err(|e| format!("solver: {}", chain(&e)))?;
-    let mut particles = Particles::at_rest(scene.fluid_positions(), params.rest_density);
     let n = particles.len();
     let started = Instant::now();
     let first = solver
-        .initialise(&mut particles)
+        .initialise_with(&mut particles, collider.walls())
         .map_err(|e| format!("solver: {}", chain(&e)))?;
     let mut wall = started.elapsed().as_secs_f64();
     observe(0.0, &particles, &first);
@@ -102,7 +138,7 @@ pub fn run(
         let t0 = Instant::now();
         // Land exactly on `end`, as `simulate` lands on its frames.
         let (dt, lands) = land_on(solver.next_dt(&scene.time_stepping), end - time);
-        let stats = solver.step(&mut particles, dt, &collider);
+        let stats = solver.step(&mut particles, dt, collider);
         wall += t0.elapsed().as_secs_f64();
         time = if lands { end } else { time + dt };
         steps += 1;

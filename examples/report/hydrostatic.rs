@@ -14,8 +14,12 @@
 //! long rest ([`long_rest`]): tests/data/scenes/hard/long_rest.toml (512 particles, s = 5 cm)
 //! for 10 s, the free surface and the kinetic energy against time.
 //!
-//! Not here: boundary particles or a kernel gradient correction (floodsph has neither; the text
-//! says what they would change), the pressure on the walls themselves.
+//! The convergence study runs again with the volume-map walls ([`volume_map`]: Bender et al.
+//! 2019, `collision.method = "volume-map"`, with the continuity density, δ-SPH and the lattice
+//! gradient correction it defaults to), beside the paper's distance method.
+//!
+//! Not here: boundary particles (the text says what they would change), the pressure on the
+//! walls themselves.
 
 use crate::box_tank::{self, RunInfo};
 use crate::fit::least_squares;
@@ -24,6 +28,7 @@ use crate::scene_runs;
 use floodsph::particles::Particles;
 
 mod long_rest;
+mod volume_map;
 
 const G: f64 = 9.81;
 const RHO0: f64 = 1000.0;
@@ -195,20 +200,29 @@ fn hydrostatic_run(
         "[physics]\nsupport_radius = {}\n\n[model]",
         h_over_s * spacing
     );
+    let mut edits = vec![("particle_spacing = 0.02", to), ("[model]", physics)];
+    if set == volume_map::SET {
+        edits.push(("method = \"distance\"", "method = \"volume-map\"".into()));
+    }
     let scene = scene_runs::scene(
         &ctx.repo,
         "tests/data/scenes/validation/hydrostatic.toml",
-        &[("particle_spacing = 0.02", to), ("[model]", physics)],
+        &edits,
     )?;
     let mut profile = Profile::new(spacing);
     let every = 0.005; // s between samples of the window
     let mut next = settle;
-    let info = box_tank::run(&scene, settle + window, |t, particles, _| {
+    let observe = |t: f64, particles: &Particles, _: &_| {
         if t >= next {
             profile.sample(t, particles);
             next += every;
         }
-    })?;
+    };
+    let info = if set == volume_map::SET {
+        volume_map::run(ctx, &scene, settle + window, observe)?
+    } else {
+        box_tank::run(&scene, settle + window, observe)?
+    };
     let surface = profile.surface();
     let (slope, zero) = profile.gradient();
     let rho_g_h = RHO0 * G * surface;
@@ -259,13 +273,16 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     let late = ctx.pick(1.8, 3.7);
     // (particles across, h / s, window start, set): the scene's h = 2 s at each spacing; one run
     // at h = 3 s (the same h as the coarsest run in full mode) for the kernel's share of the
-    // error; the coarsest again, compared later, for the settling's share.
+    // error; the coarsest again, compared later, for the settling's share; the convergence
+    // study again with the volume-map walls.
     let runs: Vec<(usize, f64, f64, f64)> = ctx.pick(
         vec![
             (8, 2.0, settle, 0.0),
             (10, 2.0, settle, 0.0),
             (8, 3.0, settle, 1.0),
             (8, 2.0, late, 2.0),
+            (8, 2.0, settle, volume_map::SET),
+            (10, 2.0, settle, volume_map::SET),
         ],
         vec![
             (10, 2.0, settle, 0.0),
@@ -273,6 +290,9 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
             (20, 2.0, settle, 0.0),
             (15, 3.0, settle, 1.0),
             (10, 2.0, late, 2.0),
+            (10, 2.0, settle, volume_map::SET),
+            (15, 2.0, settle, volume_map::SET),
+            (20, 2.0, settle, volume_map::SET),
         ],
     );
     let mut results = Vec::new();
@@ -369,7 +389,7 @@ fn report(
         &format!(
             "floodsph hydrostatic column against resolution, interior: {WALL_MARGIN} m from the \
              side walls, {FLOOR_MARGIN} m above the floor, {SURFACE_MARGIN} m below the free \
-             surface; time average over t = {settle}-{} s.\nset: 0 the convergence study (h = 2 s), 1 a wider kernel, 2 a later window; \
+             surface; time average over t = {settle}-{} s.\nset: 0 the convergence study (h = 2 s), 1 a wider kernel, 2 a later window, 3 the convergence study with the volume-map walls; \
              h_over_s: support radius over spacing; window_start_s: start of the averaging \
              window; spacing_m: particle spacing s; \
              wall_s: solver wall time of the run; wall_per_sim_s: wall s per simulated s; \
@@ -406,6 +426,7 @@ fn report(
     let results: Vec<&Resolution> = all.iter().filter(|r| r.set == 0.0).collect();
     let wide: Vec<&Resolution> = all.iter().filter(|r| r.set == 1.0).collect();
     let later: Vec<&Resolution> = all.iter().filter(|r| r.set == 2.0).collect();
+    let volume: Vec<&Resolution> = all.iter().filter(|r| r.set == volume_map::SET).collect();
     let finest = *results.last().ok_or("no resolution ran")?;
     let spacing_points = |f: &dyn Fn(&Resolution) -> f64| -> Vec<(f64, f64)> {
         results.iter().map(|r| (r.spacing, f(r))).collect()
@@ -444,6 +465,7 @@ fn report(
     section.table(
         &[
             "across",
+            "walls",
             "h / s",
             "s (m)",
             "particles",
@@ -462,6 +484,7 @@ fn report(
             .map(|r| {
                 vec![
                     r.across.to_string(),
+                    volume_map::walls(r).into(),
                     format!("{}", r.h_over_s),
                     sig(r.spacing, 3),
                     r.info.particles.to_string(),
@@ -501,7 +524,8 @@ fn report(
          Basa & Lastiwka 2006: SPH converges only when h / s grows as s shrinks). \
          `tests/sph_physics.rs` measures +11.5 % in a 1 m column with Monaghan's repulsive walls \
          (α = 0.3, 3 s): the same mechanism, with a more disordered arrangement; a kernel \
-         gradient correction (Bonet & Lok 1999) would remove it, and floodsph has none. \
+         gradient correction (Bonet & Lok 1999) would remove it; the distance method's \
+         scenes have none (the volume-map walls default to the lattice correction: below). \
          (2) The walls: without boundary particles the kernels of the particles within h of a \
          wall or the floor are truncated, so those particles crowd together to reach ρ0 and the \
          column sinks into that deficit (H is {} m here, not 0.4 m; below), and the floor \
@@ -607,6 +631,9 @@ fn report(
             e_rms,
         ));
     }
+    if !volume.is_empty() {
+        section.text(volume_map::paragraph(&results, &volume));
+    }
     let profile_figure = all.iter().fold(
         Figure::new(
             "hydrostatic_profile.png",
@@ -628,11 +655,12 @@ fn report(
                     "z_over_H",
                     "p_over_rho_g_H",
                     &format!(
-                        "{} across (s = {} m, h = {} s, t ≥ {} s)",
+                        "{} across (s = {} m, h = {} s, t ≥ {} s, {})",
                         r.across,
                         sig(r.spacing, 3),
                         r.h_over_s,
-                        r.settle
+                        r.settle,
+                        volume_map::walls(r)
                     ),
                     Style::Points,
                 )
@@ -643,8 +671,9 @@ fn report(
     section.figure(profile_figure.caption(&format!(
         "Layer-mean pressure (time average over t = {settle}–{} s) against height, each \
          resolution on its own free surface H; the line is the analytic profile. The layers \
-         within about h of the floor and of the surface fall below the line (truncated kernels, \
-         no boundary particles).",
+         within about h of the floor and of the surface fall below the line with the distance \
+         walls (truncated kernels, no boundary particles); the volume-map walls fill the \
+         kernels at the floor and the walls.",
         settle + window
     )));
     let error_series = |x: &str, mut f: Figure| {
@@ -656,6 +685,18 @@ fn report(
         for (column, label) in curves {
             f = f.series(
                 Series::new(&conv_csv, x, column, label, Style::LinePoints).filter("set", 0.0),
+            );
+        }
+        for (column, label) in curves {
+            f = f.series(
+                Series::new(
+                    &conv_csv,
+                    x,
+                    column,
+                    &format!("{label}, volume-map walls"),
+                    Style::Dashed,
+                )
+                .filter("set", volume_map::SET),
             );
         }
         for w in &wide {
