@@ -60,6 +60,10 @@ const PEAK_SENSORS: [usize; 3] = [0, 2, 3];
 const TARGET_TIME: f64 = 0.1;
 const TARGET_PEAK: f64 = 0.3;
 const TARGET_BAND: f64 = 0.5;
+/// After the first impact and before the plunging wave returns (the S2 median rises again at
+/// τ ≈ 5.7): the quasi-static pressure, a mean that the band fraction cannot separate from the
+/// impact's noise.
+const QUASI_STATIC: (f64, f64) = (3.5, 5.5);
 
 /// The experiments: a curve per sensor (S2: the median), S2's band `(τ, 2.5 %, 97.5 %)`.
 struct Reference {
@@ -120,6 +124,19 @@ struct Score {
     /// median's impact.
     band: f64,
     band_wet: f64,
+    /// S2's mean over [`QUASI_STATIC`] (the experiments': the median's).
+    quasi_static: f64,
+}
+
+/// The mean of a curve's values with τ in `[from, to)` (NaN for none): of a binned curve, the
+/// time mean.
+fn mean(curve: &[(f64, f64)], (from, to): (f64, f64)) -> f64 {
+    let values: Vec<f64> = curve
+        .iter()
+        .filter(|c| c.0 >= from && c.0 < to)
+        .map(|c| c.1)
+        .collect();
+    values.iter().sum::<f64>() / values.len() as f64
 }
 
 /// The binned value over the bin holding `tau`, `None` outside the record.
@@ -152,6 +169,7 @@ fn score(curves: &[Vec<(f64, f64)>], reference: &Reference) -> Score {
         peaks,
         band: inside as f64 / reference.band.len().max(1) as f64,
         band_wet: inside_wet as f64 / wet.max(1) as f64,
+        quasi_static: mean(&curves[1], QUASI_STATIC),
     }
 }
 
@@ -327,7 +345,11 @@ fn report(
         let p = peak_of(&experiment, k);
         format!("{:.2} at {:.2}", p.0, p.1)
     }));
-    reference_row.extend(["(band 2.5–97.5 %)".to_string(), String::new()]);
+    reference_row.extend([
+        "(band 2.5–97.5 %)".to_string(),
+        format!("{:.2}", experiment.quasi_static),
+        String::new(),
+    ]);
     table.push(reference_row);
     for (run, sc) in runs.iter().zip(&scores) {
         let (met, of) = targets(sc, &experiment);
@@ -336,7 +358,11 @@ fn report(
             format!("{}", run.h_over_s),
             format!("{}", run.particles),
             format!("{:.0}", run.wall),
-            format!("{:.2} ({:+.2})", sc.impact, sc.impact - experiment.impact),
+            if sc.impact.is_nan() {
+                "never above".into()
+            } else {
+                format!("{:.2} ({:+.2})", sc.impact, sc.impact - experiment.impact)
+            },
         ];
         for k in 0..PEAK_SENSORS.len() {
             cells.push(peak_cell(sc.peaks[k], experiment.peaks[k]).0);
@@ -346,6 +372,7 @@ fn report(
             100.0 * sc.band,
             100.0 * sc.band_wet
         ));
+        cells.push(format!("{:.2}", sc.quasi_static));
         let mut verdict = format!("{} of {of}", met.len());
         if !met.is_empty() {
             verdict.push_str(&format!(": {}", met.join(", ")));
@@ -367,7 +394,7 @@ fn report(
         for (k, &sensor) in PEAK_SENSORS.iter().enumerate() {
             row.extend([sc.peaks[k].0, sc.peaks[k].1, run.raw_peak[sensor].0]);
         }
-        row.extend([sc.band, sc.band_wet]);
+        row.extend([sc.band, sc.band_wet, sc.quasi_static]);
         score_rows.push(row);
     }
     ctx.csv(
@@ -376,9 +403,11 @@ fn report(
             "floodsph against Lobovsky et al. 2014 (H = 300 mm), per wall model (method: 0 volume-map, 1 distance, 2 intersection) and resolution.\n\
              impact_tau: S1's first 0.02-bin above 0.1 rho g H (experiment: {:.3}); S*_peak, S*_peak_tau: the largest bin in tau in [2, 4.5);\n\
              S*_raw_peak: the largest per-step gauge value there; S2_in_band: fraction of the S2 record (tau 0 to {:.3}) inside the experiments'\n\
-             2.5-97.5 % band, S2_in_band_wet: the same from the median's impact on; wall_s: wall time of the run [s]; blow_up_tau: NaN if none.",
+             2.5-97.5 % band, S2_in_band_wet: the same from the median's impact on; S2_mean_quasi_static: S2's mean over tau in [3.5, 5.5)\n\
+             (experiment, the median's: {:.3}); wall_s: wall time of the run [s]; blow_up_tau: NaN if none.",
             experiment.impact,
-            reference.end()
+            reference.end(),
+            experiment.quasi_static,
         ),
         &[
             "method",
@@ -399,6 +428,7 @@ fn report(
             "S4_raw_peak",
             "S2_in_band",
             "S2_in_band_wet",
+            "S2_mean_quasi_static",
         ],
         &score_rows,
     )?;
@@ -418,6 +448,7 @@ fn report(
             "S3 peak (× exp.)",
             "S4 peak (× exp.)",
             "S2 inside the band",
+            "S2 mean, τ 3.5–5.5",
             "targets met",
         ],
         table,
@@ -544,7 +575,9 @@ fn setup_text(runs: &[Run], resolutions: &[f64], grid_seconds: &[f64]) -> Result
          experiments' 2.5–97.5 % band (before the impact the band straddles 0, so a dry sensor \
          counts as inside; the fraction after the median's impact is given beside it). Targets: \
          impact time within {TARGET_TIME}, peaks within {:.0} %, S2 inside the band over most of \
-         the record. Nothing is tuned to the reference.",
+         the record. Beside them, S2's mean over τ ∈ [{}, {}) (after the impact, before the \
+         plunging wave returns) against the median's: the quasi-static pressure. Nothing is \
+         tuned to the reference.",
         flume::list(resolutions),
         particles.join(", "),
         physics.artificial_viscosity,
@@ -564,6 +597,8 @@ fn setup_text(runs: &[Run], resolutions: &[f64], grid_seconds: &[f64]) -> Result
         FIRST_IMPACT.0,
         FIRST_IMPACT.1,
         100.0 * TARGET_PEAK,
+        QUASI_STATIC.0,
+        QUASI_STATIC.1,
     ))
 }
 
@@ -596,8 +631,9 @@ fn verdict_text(runs: &[Run], scores: &[Score], experiment: &Score) -> String {
             })
             .collect();
         text.push_str(&format!(
-            " {}: {} of {of} met{}{}. S1 impact at τ = {:.2} against {:.2} (Δ = {:+.2}); peaks {}; \
-             S2 inside the band {:.0} % of the record ({:.0} % after the impact).",
+            " {}: {} of {of} met{}{}. S1 impact {}; peaks {}; \
+             S2 inside the band {:.0} % of the record ({:.0} % after the impact), its mean over \
+             τ ∈ [{}, {}) {:.2} ρgH against the median's {:.2}.",
             METHODS[run.method],
             met.len(),
             if met.is_empty() {
@@ -610,12 +646,23 @@ fn verdict_text(runs: &[Run], scores: &[Score], experiment: &Score) -> String {
             } else {
                 format!(", not met: {}", missed.join(", "))
             },
-            sc.impact,
-            experiment.impact,
-            sc.impact - experiment.impact,
+            if sc.impact.is_nan() {
+                format!("never ({ARRIVAL_LEVEL} ρgH not reached)")
+            } else {
+                format!(
+                    "at τ = {:.2} against {:.2} (Δ = {:+.2})",
+                    sc.impact,
+                    experiment.impact,
+                    sc.impact - experiment.impact
+                )
+            },
             ratios.join(", "),
             100.0 * sc.band,
             100.0 * sc.band_wet,
+            QUASI_STATIC.0,
+            QUASI_STATIC.1,
+            sc.quasi_static,
+            experiment.quasi_static,
         ));
         let wet = first_wet(&run.binned[0]);
         if wet.is_nan() || wet > experiment.impact + TARGET_TIME {
