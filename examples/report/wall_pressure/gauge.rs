@@ -16,6 +16,9 @@ use floodsph::geometry::Vec3;
 
 /// The brief's target for the first peak: within 20 % of the measured one.
 const TARGET: f64 = 0.2;
+/// A peak more than this far in τ from the measured one is not the same event (the measured
+/// impact rises from the arrival at τ ≈ 2.5 to its peak in about 0.25).
+const SAME_IMPACT: f64 = 0.5;
 
 struct GaugeRun {
     h_over_s: f64,
@@ -72,6 +75,26 @@ fn run_resolution(
         metrics: metrics(&signal, references),
         signal,
     })
+}
+
+/// How far the peak's time is from the measured one's, and, beyond [`SAME_IMPACT`], that the
+/// value is not the impact's.
+fn timing(run: &GaugeRun, measured_first: &[(f64, f64)]) -> String {
+    let Some(measured) = measured_first.first() else {
+        return String::new();
+    };
+    let shift = run.metrics.first.1 - measured.1;
+    let mut text = format!("Its time is {shift:+.2} from the measured peak's.");
+    if shift.abs() > SAME_IMPACT {
+        text.push_str(&format!(
+            " That is more than {SAME_IMPACT} in τ: the largest bin of the window [{}, {}) is \
+             not the impact's own peak (the water piling up later, or noise), so the value's \
+             agreement does not say that the impact is right; the impact's bins are in the \
+             figure and wall_pressure_gauge.csv.",
+            FIRST_IMPACT.0, FIRST_IMPACT.1
+        ));
+    }
+    text
 }
 
 /// Runs the volume-map walls at `resolutions` and adds their table, figure and verdict to
@@ -162,7 +185,7 @@ pub fn run(
         .count();
     section.text(format!(
         "At H/s = {}, the gauge's first peak is {:.2} ρgH at τ = {:.2}: {}; the target \
-         ({:.0} %) is met against {met} of the {} digitisations. Its RMS difference to the \
+         ({:.0} %) is met against {met} of the {} digitisations. {} Its RMS difference to the \
          measurement is {} ρgH (against the PySPH digitisation).",
         finest.h_over_s,
         finest.metrics.first.0,
@@ -170,6 +193,7 @@ pub fn run(
         ratios.join(", "),
         100.0 * TARGET,
         measured_first.len(),
+        timing(finest, measured_first),
         sig(finest.metrics.rms[0].0, 2),
     ));
     let mut fig = Figure::new(
