@@ -22,7 +22,9 @@ mod equation_of_state;
 #[path = "../../benches/common/fit.rs"]
 mod fit;
 mod flume;
+mod gauged_tank;
 mod hydrostatic;
+mod lobovsky;
 mod neighbour_search;
 mod page;
 /// The benchmarks' particle sets and CPU clock, declared once for the cases that share bench
@@ -60,6 +62,7 @@ const CASES: &[Case] = &[
     ("default_scene", default_scene::run),
     ("dam_break", dam_break::run),
     ("wall_pressure", wall_pressure::run),
+    ("lobovsky", lobovsky::run),
     ("hydrostatic", hydrostatic::run),
     ("viscosity", viscosity::run),
     ("equation_of_state", equation_of_state::run),

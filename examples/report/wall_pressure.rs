@@ -18,7 +18,11 @@
 //!   kernel of Eq 4 (support h), 0 when no particle is within h (a dry sensor), mid-slab. It
 //!   shows the wall density deficit: next to a push-out wall the clamped Tait pressure is 0.
 //!
-//! Not here: boundary particles or δ-SPH (what the reference codes use), the gate, air.
+//! Then the same flume with the walls that carry pressure ([`gauge`]): the volume-map walls
+//! (Bender et al. 2019, with the continuity density and δ-SPH they default to), the sensor a
+//! pressure gauge at the wall point, its first peak against the measured one.
+//!
+//! Not here: boundary particles (what the reference codes use), the gate, air.
 
 use crate::flume::{self, Flume, G};
 use crate::page::{sig, Context, Figure, Section, Series, Style};
@@ -26,20 +30,22 @@ use floodsph::geometry::Vec3;
 use floodsph::kernels::Kernels;
 use floodsph::particles::Particles;
 
+mod gauge;
+
 /// Column height H, m (Buchner 2002).
 const H: f64 = 0.6;
 /// Sensor height over H.
 const SENSOR_HEIGHT: f64 = 0.2;
 /// Height of the transducer's face over H (the wall patch whose force is measured).
 const PATCH: f64 = 0.1;
-/// Bin width of the sensor signal in τ = t √(g / H).
-const BIN: f64 = 0.02;
+/// Bin width of the sensor signal in τ = t √(g / H) (also the `lobovsky` case's).
+pub const BIN: f64 = 0.02;
 /// Simulated up to this τ (the references end at 7.36).
 const TAU_END: f64 = 7.4;
 /// The first impact is looked for in τ ∈ [2, 4.5), the second (the plunging wave's) after it.
-const FIRST_IMPACT: (f64, f64) = (2.0, 4.5);
+pub const FIRST_IMPACT: (f64, f64) = (2.0, 4.5);
 /// The impact time: the first τ the signal exceeds this p/(ρgH).
-const ARRIVAL_LEVEL: f64 = 0.1;
+pub const ARRIVAL_LEVEL: f64 = 0.1;
 
 const REFERENCES: [(&str, &str); 2] = [
     (
@@ -166,7 +172,7 @@ fn run_resolution(ctx: &Context, h_over_s: f64) -> Result<Run, String> {
 }
 
 /// The largest value in `τ ∈ [from, to)`: (value, τ).
-fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
+pub fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
     curve.iter().filter(|(t, _)| *t >= from && *t < to).fold(
         (f64::MIN, f64::NAN),
         |best, &(t, p)| {
@@ -180,7 +186,7 @@ fn peak(curve: &[(f64, f64)], from: f64, to: f64) -> (f64, f64) {
 }
 
 /// The first τ at which `curve` (sorted) exceeds [`ARRIVAL_LEVEL`].
-fn arrival(curve: &[(f64, f64)]) -> f64 {
+pub fn arrival(curve: &[(f64, f64)]) -> f64 {
     curve
         .iter()
         .find(|(_, p)| *p > ARRIVAL_LEVEL)
@@ -211,6 +217,34 @@ struct Metrics {
     first: (f64, f64),
     second: (f64, f64),
     rms: Vec<(f64, usize)>,
+}
+
+/// The table's columns of [`Metrics::cells`].
+const METRIC_HEADER: [&str; 4] = [
+    "arrival τ",
+    "first peak p/ρgH at τ",
+    "per-step peak",
+    "second peak",
+];
+
+impl Metrics {
+    /// Arrival, first peak, `raw` (the per-step peak) and second peak, formatted.
+    fn cells(&self, raw: (f64, f64)) -> Vec<String> {
+        vec![
+            format!("{:.2}", self.arrival),
+            format!("{:.2} at {:.2}", self.first.0, self.first.1),
+            format!("{:.2} at {:.2}", raw.0, raw.1),
+            format!("{:.2} at {:.2}", self.second.0, self.second.1),
+        ]
+    }
+
+    /// `RMS (points)` against each reference.
+    fn rms_cells(&self) -> Vec<String> {
+        self.rms
+            .iter()
+            .map(|(rms, points)| format!("{} ({points})", sig(*rms, 2)))
+            .collect()
+    }
 }
 
 fn metrics(signal: &[(f64, f64)], references: &[(&str, Vec<(f64, f64)>)]) -> Metrics {
@@ -304,16 +338,9 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
                 format!("{}", run.h_over_s),
                 format!("{}", run.stats.particles),
                 MEASURES[m].to_string(),
-                format!("{:.2}", mt.arrival),
-                format!("{:.2} at {:.2}", mt.first.0, mt.first.1),
-                format!("{:.2} at {:.2}", raw.0, raw.1),
-                format!("{:.2} at {:.2}", mt.second.0, mt.second.1),
             ];
-            cells.extend(
-                mt.rms
-                    .iter()
-                    .map(|(rms, points)| format!("{} ({points})", sig(*rms, 2))),
-            );
+            cells.extend(mt.cells(raw));
+            cells.extend(mt.rms_cells());
             cells.push(format!("{:.1}", run.stats.wall_seconds));
             cells.push(format!("{:.1}", run.stats.particle_steps as f64 / 1e6));
             table.push(cells);
@@ -389,15 +416,8 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         flume::list(&resolutions),
         scene.physics.equation_of_state.speed_of_sound(),
     ));
-    let mut header = vec![
-        "H/s",
-        "particles",
-        "measure",
-        "arrival τ",
-        "first peak p/ρgH at τ",
-        "per-step peak",
-        "second peak",
-    ];
+    let mut header = vec!["H/s", "particles", "measure"];
+    header.extend(METRIC_HEADER);
     let rms_labels: Vec<String> = references
         .iter()
         .map(|(l, _)| format!("RMS vs {l}"))
@@ -519,6 +539,14 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         ),
     );
     section.text(explanation(&runs, &references));
+    gauge::run(
+        ctx,
+        &resolutions,
+        &references,
+        &reference_csv,
+        &reference_first,
+        &mut section,
+    )?;
     Ok(section)
 }
 
