@@ -111,6 +111,7 @@ impl Tank {
             grid: Some(dir.join("tank.grid")),
             resume: false,
             quiet: true,
+            max_memory: floodsph::memory::default_max_memory(),
         };
         let started = Instant::now();
         let (particles, steps, wall, blow_up) = match simulation::run(&scene, &options) {

@@ -557,8 +557,8 @@ fn setup_text(runs: &[Run], resolutions: &[f64], grid_seconds: &[f64]) -> Result
          H/s = {} ({} particles); the scene sets only the geometry, the spacing, the wall model, \
          the gauges and the duration; every other value is the default a user gets: h = 2 s, \
          Tait with c = 10 √(2 g H) = {c:.1} m/s, α = {}, adaptive time step; with the \
-         volume-map walls the density is `{:?}` with δ = {} and the gradient correction \
-         `{:?}`, with the distance and intersection methods `{:?}` (δ = {}) and `{:?}` \
+         volume-map walls the density is `{}` with δ = {} and the gradient correction \
+         `{}`, with the distance and intersection methods `{}` (δ = {}) and `{}` \
          (docs/scene.md). One grid per resolution (cell h/2, band h, the volume map for h and \
          the fluid inside; {} s to build), read by the three methods. \
          **How a gauge on a wall reads** (`src/gauges/mod.rs`): it is the Shepard-normalised \
@@ -581,12 +581,12 @@ fn setup_text(runs: &[Run], resolutions: &[f64], grid_seconds: &[f64]) -> Result
         flume::list(resolutions),
         particles.join(", "),
         physics.artificial_viscosity,
-        physics.density,
+        scene_key(&physics.density),
         physics.density_diffusion,
-        physics.gradient_correction,
-        others.density,
+        scene_key(&physics.gradient_correction),
+        scene_key(&others.density),
         others.density_diffusion,
-        others.gradient_correction,
+        scene_key(&others.gradient_correction),
         grid_seconds
             .iter()
             .map(|s| format!("{s:.1}"))
@@ -692,4 +692,12 @@ fn verdict_text(runs: &[Run], scores: &[Score], experiment: &Score) -> String {
 /// The first τ at which a binned curve is above 0, NaN if never.
 fn first_wet(curve: &[(f64, f64)]) -> f64 {
     curve.iter().find(|c| c.1 > 0.0).map_or(f64::NAN, |c| c.0)
+}
+
+/// A scene enum as the scene file spells it (its serde name, e.g. `continuity`).
+fn scene_key(value: &impl serde::Serialize) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
 }
