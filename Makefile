@@ -115,10 +115,10 @@ bench-splashsurf: $(SPLASHSURF)
 	FLOODSPH_SPLASHSURF=$(SPLASHSURF) $(CARGO) bench --bench splashsurf
 
 # The validation report: docs/report.md, its PNG plots and the CSV behind each
-# (examples/report/: the cases; tools/report_plots.py: the plots). About 17 minutes on 2 cores
-# before the walls of issue 10; the lobovsky case adds about 15 (measured: 913 s, 3 wall models at
-# H/s = 16, 24, 32), the volume-map runs of wall_pressure and hydrostatic some more. Run it on an
-# otherwise idle machine, since its wall times are published.
+# (examples/report/: the cases; tools/report_plots.py: the plots). 40 minutes of cases on an idle
+# 2-core AMD EPYC (2 383 s, of which lobovsky 510 s and the city flood at four spacings 713 s),
+# plus the first build of splashsurf. Run it on an otherwise idle machine, since its wall times
+# are published.
 report: build venv $(SPLASHSURF)
 	FLOODSPH_SPLASHSURF=$(SPLASHSURF) $(CARGO) run --release --example report -- --out docs
 	$(PYTHON) tools/report_plots.py docs/report/figures.json
