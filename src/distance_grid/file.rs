@@ -252,11 +252,7 @@ impl DistanceGrid {
             .map(|e| [e[0], e[1], e[2]])
             .collect();
         let vertex = data.vec3s(nv);
-        let brick_keys: Vec<u64> = data
-            .take(8 * nb)
-            .chunks_exact(8)
-            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let brick_keys = data.u64s(nb);
         let cell_start = data.u32s(nb * BRICK_CELLS + 1);
         let candidates = data.u32s(nc);
         // The layers after the cell table, each behind its length: the mesh report, the
@@ -282,11 +278,7 @@ impl DistanceGrid {
         let Some(words) = take_len(8, &mut data) else {
             return corrupt("winding sign length");
         };
-        let cells: Vec<u64> = data
-            .take(8 * words as usize)
-            .chunks_exact(8)
-            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let cells = data.u64s(words as usize);
         let Some(closure_count) = take_len(72, &mut data) else {
             return corrupt("closure length");
         };
@@ -357,7 +349,7 @@ impl DistanceGrid {
             winding_sign: None,
         })
         .map(|mut grid| {
-            let layer = super::sign::WindingSign::new(&grid.mesh, cells, closure);
+            let layer = super::sign::WindingSign::new(grid.face_corners(), cells, closure);
             grid.set_winding_sign_layer(layer);
             grid
         })
@@ -511,6 +503,12 @@ impl<'a> Reader<'a> {
     }
     fn f64(&mut self) -> f64 {
         f64::from_le_bytes(self.array())
+    }
+    fn u64s(&mut self, n: usize) -> Vec<u64> {
+        self.take(8 * n)
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
     }
     fn u32s(&mut self, n: usize) -> Vec<u32> {
         self.take(4 * n)

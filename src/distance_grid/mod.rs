@@ -242,7 +242,7 @@ impl DistanceGrid {
     pub fn set_winding_sign(&mut self, analysis: &crate::mesh::report::MeshAnalysis) -> u64 {
         let cells = sign::cells_near(self, analysis);
         let closure = analysis.closure.triangles.clone();
-        self.winding_sign = sign::WindingSign::new(&self.mesh, cells, closure);
+        self.winding_sign = sign::WindingSign::new(&self.corners, cells, closure);
         self.winding_sign.as_ref().map_or(0, |s| s.count())
     }
 

@@ -1,7 +1,7 @@
 //! The inside of the union of the model's solids where the pseudonormal cannot tell it: the
 //! generalised winding number (`crate::mesh::winding`) in the grid cells near faces that the
 //! mesh report found unreliable (overlapping or touching shells, non-manifold edges, duplicated
-//! faces, undetermined shells: `MeshAnalysis::unreliable_faces`), near holes that do not rest
+//! faces, undetermined shells: `MeshAnalysis::unreliable`), near holes that do not rest
 //! on another shell, and beyond the sides of the model's box along its rim (see
 //! [`cells_near`]).
 //!
@@ -22,7 +22,6 @@
 use crate::geometry::Vec3;
 use crate::mesh::report::MeshAnalysis;
 use crate::mesh::winding::{WindingTree, DEFAULT_BETA};
-use crate::mesh::TriMesh;
 
 /// The winding-number sign of a grid (see the module doc).
 #[derive(Clone, Debug)]
@@ -42,15 +41,18 @@ impl PartialEq for WindingSign {
 }
 
 impl WindingSign {
-    /// The sign for `mesh` (already repaired) and its closure, in the cell slots whose bit is set
-    /// in `cells` (`None` when no bit is set: the pseudonormal everywhere).
-    pub fn new(mesh: &TriMesh, cells: Vec<u64>, closure: Vec<[Vec3; 3]>) -> Option<WindingSign> {
+    /// The sign for the model of the face corners `faces` (already repaired) and its closure,
+    /// in the cell slots whose bit is set in `cells` (`None` when no bit is set: the
+    /// pseudonormal everywhere).
+    pub fn new(
+        faces: &[[Vec3; 3]],
+        cells: Vec<u64>,
+        closure: Vec<[Vec3; 3]>,
+    ) -> Option<WindingSign> {
         if cells.iter().all(|&w| w == 0) {
             return None;
         }
-        let mut triangles: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
-            .map(|f| mesh.triangles[f].map(|i| mesh.vertices[i as usize]))
-            .collect();
+        let mut triangles = faces.to_vec();
         triangles.extend_from_slice(&closure);
         Some(WindingSign {
             cells,

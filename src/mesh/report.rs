@@ -142,8 +142,14 @@ pub struct MeshAnalysis {
     pub topology: Topology,
     pub closure: Closure,
     pub report: MeshReport,
-    /// Per face: near it the pseudonormal of the nearest feature may not give the inside of
-    /// the union of solids (see [`MeshAnalysis::unreliable_faces`]); holes aside.
+    /// Per face: near it the sign of the angle-weighted pseudonormal (Bærentzen & Aanæs 2005,
+    /// exact for a closed, consistently wound, non-intersecting surface) may differ from the
+    /// winding number's inside of the union: every face of a shell that overlaps or touches
+    /// another closed shell (its buried part is nearest to points inside the other), of a
+    /// shell that is non-orientable, undetermined or a duplicated face, and the faces along
+    /// non-manifold edges. The faces along holes ([`MeshAnalysis::holes`]) and the rim
+    /// ([`MeshAnalysis::rim`]) are added by the grid where they matter (`distance_grid::sign`).
+    /// The grid answers the sign near them with the winding number.
     pub unreliable: Vec<bool>,
     /// The open boundary edges that the closure does not close (holes), with their face.
     pub holes: Vec<HoleEdge>,
@@ -160,19 +166,6 @@ pub struct HoleEdge {
 }
 
 impl MeshAnalysis {
-    /// Faces near which the sign of the angle-weighted pseudonormal (Bærentzen & Aanæs 2005,
-    /// exact for a closed, consistently wound, non-intersecting surface) may differ from the
-    /// winding number's inside of the union: every face of a shell that overlaps or touches
-    /// another closed shell (its buried part is nearest to points inside the other), of a
-    /// shell that is non-orientable, undetermined or a duplicated face, and the faces along
-    /// non-manifold edges. The faces along holes ([`MeshAnalysis::holes`]) and the rim
-    /// ([`MeshAnalysis::rim`]) are added by the grid where they matter (`distance_grid::sign`). The faces along holes ([`MeshAnalysis::holes`]) are added by the
-    /// grid where the hole does not rest on another shell's face (`distance_grid::sign`).
-    /// The grid answers the sign near them with the winding number.
-    pub fn unreliable_faces(&self) -> &[bool] {
-        &self.unreliable
-    }
-
     /// The winding-number tree of the model as analysed: `mesh` (the one analysed) with the
     /// repaired windings, plus the bounding-box closure.
     pub fn winding_tree(&self, mesh: &TriMesh) -> super::winding::WindingTree {
