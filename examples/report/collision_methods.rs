@@ -51,6 +51,8 @@ struct Case {
     table1: Option<&'static Table1Scene>,
     /// The scene's `duration = ...` line.
     duration_line: &'static str,
+    /// The scene's `[collision]` `method = ...` line (each run replaces it).
+    method_line: &'static str,
     duration: f64,
     /// The fluid block's `min = ...` line and its 1 µm shift (the baseline run), if any.
     shift: Option<(&'static str, &'static str)>,
@@ -205,6 +207,7 @@ const CASES: [Case; 3] = [
         source: "scenes/box/dam_break.toml",
         table1: Some(&table1::TABLE1[0]),
         duration_line: "duration = 2.0",
+        method_line: "method = \"distance\"",
         duration: 2.0,
         shift: Some(("min = [0.0, 0.0, 0.0]", "min = [0.000001, 0.0, 0.0]")),
         gauges: &[(0.6, 0.15), (1.1, 0.15)],
@@ -215,6 +218,7 @@ const CASES: [Case; 3] = [
         source: "scenes/city/table1.toml",
         table1: Some(&table1::TABLE1[1]),
         duration_line: "duration = 4.0",
+        method_line: "method = \"distance\"",
         duration: 4.0,
         shift: Some(("min = [13.5, 39.2, 0.0]", "min = [13.500001, 39.2, 0.0]")),
         gauges: &[],
@@ -225,6 +229,7 @@ const CASES: [Case; 3] = [
         source: "scenes/city/flood.toml",
         table1: None,
         duration_line: "duration = 6.0",
+        method_line: "method = \"volume-map\"",
         duration: 6.0,
         shift: None,
         gauges: &[],
@@ -244,11 +249,10 @@ struct CaseResult {
 
 fn run_case(ctx: &Context, case: &Case, duration: f64) -> Result<CaseResult, String> {
     let dir = ctx.scratch()?;
-    let method_line = "method = \"distance\"";
     let scene_for = |method: &str, shift: bool| -> Result<Scene, String> {
         let mut edits = vec![
             (case.duration_line, format!("duration = {duration}")),
-            (method_line, format!("method = \"{method}\"")),
+            (case.method_line, format!("method = \"{method}\"")),
         ];
         if let (true, Some((from, to))) = (shift, case.shift) {
             edits.push((from, to.to_string()));

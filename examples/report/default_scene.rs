@@ -145,6 +145,12 @@ fn simulate(
                 format!("particle_spacing = {spacing} "),
             ),
             ("duration = 6.0 ", format!("duration = {duration} ")),
+            // One grid serves every spacing only without a volume map (a map is built for
+            // one support radius): the resolution study runs the paper's distance method.
+            (
+                "method = \"volume-map\"",
+                "method = \"distance\"".to_string(),
+            ),
         ],
     )?;
     let output = scratch.join(format!("frames_{spacing}"));

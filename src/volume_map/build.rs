@@ -5,12 +5,15 @@
 //! Per cell with centre `c` and half-diagonal `r`:
 //! 1. the faces within `h + r` of `c` (all the solid any point of the cell can reach);
 //! 2. their distinct planes, nearest first; the first [`MAX_PLANES`] make the proxy;
-//! 3. exact (no residual) when there is one plane and every edge of those faces is shared by
-//!    exactly two consistently wound faces (the plane does not end within reach), or when no face
-//!    is within reach (the cell is all fluid or all solid: the winding number at `c` decides);
+//! 3. exact (no residual) when there is one plane and its faces cover it within reach (every
+//!    edge is shared by two consistently wound faces, or, inside the reach, lies along reversed
+//!    collinear edges of others: a ground tiled with T-junctions), or when no face is within
+//!    reach (the cell is all fluid or all solid: the winding number at `c` decides);
 //! 4. otherwise the residual at 27 nodes: exact fields ([`fields_from_faces_skipping`]) minus the
-//!    proxy, each node evaluated once per brick and shared by its cells; kept at its 8 corners
-//!    when trilinear interpolation reproduces the other 19 within 1e-3 of each field's scale.
+//!    proxy, each node evaluated once per brick and shared by its cells, from the cell's faces
+//!    within `h + r`; dropped when below 1e-6 of each field's scale at all 27 (the proxy was
+//!    exact after all), kept at its 8 corners when trilinear interpolation reproduces the
+//!    other 19 within 1e-3 of each field's scale.
 //!    A map built for one fluid side skips cells wholly inside the solid.
 //!
 //! Every float is computed by one thread in a fixed order and the results are merged in brick
@@ -267,21 +270,36 @@ struct Context<'a> {
 const NODES: usize = 2 * BRICK + 1;
 
 impl Context<'_> {
-    /// The exact fields at `point`, from the brick's `faces` within `h` of it; coplanar
-    /// neighbours both in that list skip their shared edge.
-    fn exact(&self, point: &Vec3, faces: &[u32], within: &mut Vec<u32>) -> WallFields {
+    /// The exact fields at `point`, from the faces within `h` of it: `cell_faces` (ascending)
+    /// must hold them all (the faces within `h + r` of the centre of a cell the point lies
+    /// in); coplanar neighbours both within `h` skip their shared edge. The sign comes from
+    /// the faces within `h` (the nearest face is among them) or, when none is, from the
+    /// brick's `faces`.
+    fn exact(
+        &self,
+        point: &Vec3,
+        cell_faces: &[u32],
+        faces: &[u32],
+        within: &mut Vec<u32>,
+    ) -> WallFields {
         let grid = self.grid;
         let h = self.h;
         within.clear();
         within.extend(
-            faces
+            cell_faces
                 .iter()
                 .copied()
                 .filter(|&f| grid.face_boxes()[f as usize].distance_squared(point) < h * h),
         );
         let normals = &grid.normals().face;
         let corners = grid.face_corners();
-        let w = (self.winding)(grid, point, faces);
+        // Faces are the same whichever list finds them (ties go to the lower index), so the
+        // value does not depend on which cell evaluated a shared node.
+        let w = if within.is_empty() {
+            (self.winding)(grid, point, faces)
+        } else {
+            (self.winding)(grid, point, within)
+        };
         let list: &[u32] = within;
         let items = list.iter().map(|&f| {
             let n = normals[f as usize];
@@ -293,6 +311,73 @@ impl Context<'_> {
             (&corners[f as usize], skip)
         });
         fields_from_faces_skipping(point, w, items, h)
+    }
+
+    /// Whether the faces of `near` (all on one plane) cover that plane wherever it is within
+    /// `reach_cell` of `centre`: every edge without a consistently wound neighbour is, inside
+    /// the ball, covered by the reversed collinear edges of other faces of `near` (a ground
+    /// tiled with T-junctions, whose edges `edge_neighbours` cannot pair).
+    fn plane_covered(&self, centre: &Vec3, near: &[(f64, u32)]) -> bool {
+        let corners = self.grid.face_corners();
+        let reach2 = self.reach_cell * self.reach_cell;
+        let mut intervals: Vec<(f64, f64)> = Vec::new();
+        for &(_, f) in near {
+            for e in 0..3 {
+                if self.neighbours[f as usize][e] != NONE {
+                    continue;
+                }
+                let (a, b) = (corners[f as usize][e], corners[f as usize][(e + 1) % 3]);
+                let d = b - a;
+                let length2 = d.norm_squared();
+                if length2 == 0.0 {
+                    continue;
+                }
+                // The part of the edge inside the ball: |a + t d − c|² ≤ R².
+                let ac = a - centre;
+                let half_b = ac.dot(&d) / length2;
+                let disc = half_b * half_b - (ac.norm_squared() - reach2) / length2;
+                if disc <= 0.0 {
+                    continue;
+                }
+                let root = disc.sqrt();
+                let (t0, t1) = ((-half_b - root).max(0.0), (-half_b + root).min(1.0));
+                if t0 >= t1 {
+                    continue;
+                }
+                let length = length2.sqrt();
+                let off_line = |p: &Vec3| (p - a).cross(&d).norm() / length;
+                intervals.clear();
+                for &(_, g) in near {
+                    if g == f {
+                        continue;
+                    }
+                    for k in 0..3 {
+                        let (p, q) = (corners[g as usize][k], corners[g as usize][(k + 1) % 3]);
+                        if (q - p).dot(&d) >= 0.0
+                            || off_line(&p) > self.length_tolerance
+                            || off_line(&q) > self.length_tolerance
+                        {
+                            continue;
+                        }
+                        let (u, v) = ((q - a).dot(&d) / length2, (p - a).dot(&d) / length2);
+                        intervals.push((u, v));
+                    }
+                }
+                intervals.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let slack = self.length_tolerance / length;
+                let mut reached = t0;
+                for &(u, v) in &intervals {
+                    if u > reached + slack {
+                        break;
+                    }
+                    reached = reached.max(v);
+                }
+                if reached < t1 - slack {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     fn brick(&self, b: usize, key: u64, faces: &[u32]) -> BrickMaps {
@@ -310,6 +395,7 @@ impl Context<'_> {
             evaluations: 0,
         };
         let mut near: Vec<(f64, u32)> = Vec::new();
+        let mut cell_faces: Vec<u32> = Vec::new();
         let mut planes: Vec<u32> = Vec::new();
         let mut covers: Vec<bool> = Vec::new();
         for local in 0..BRICK_CELLS {
@@ -390,19 +476,20 @@ impl Context<'_> {
                 out.cells.push((local as u16, map, None));
                 continue;
             }
-            let complete = distinct == 1
-                && planes.len() == 1
-                && near
-                    .iter()
-                    .all(|&(_, f)| self.neighbours[f as usize].iter().all(|&e| e != NONE));
+            let complete = distinct == 1 && planes.len() == 1 && self.plane_covered(&centre, &near);
             // A cell wholly inside the solid (its centre deeper than its half-diagonal) holds no
             // fluid for a map built for one side: the proxy alone is kept there.
+            // The faces a point of the cell can reach, ascending: they hold the nearest face
+            // of the centre (and of every node the cell evaluates).
+            cell_faces.clear();
+            cell_faces.extend(near.iter().map(|&(_, f)| f));
+            cell_faces.sort_unstable();
             let solid_cell = self.fluid_side.is_some_and(|side| {
-                let inside = (self.winding)(grid, &(centre + self.nudge), faces) >= 0.5;
+                let inside = (self.winding)(grid, &(centre + self.nudge), &cell_faces) >= 0.5;
                 let solid = inside == (side == FluidSide::Outside);
                 solid
                     && grid
-                        .nearest_among(&centre, faces.iter().copied())
+                        .nearest_among(&centre, cell_faces.iter().copied())
                         .is_none_or(|q| q.distance > self.half_diagonal)
             });
             if complete || solid_cell {
@@ -425,9 +512,19 @@ impl Context<'_> {
                 let slot = nx + NODES * (ny + NODES * nz);
                 let exact = *nodes[slot].get_or_insert_with(|| {
                     out.evaluations += 1;
-                    self.exact(&point, faces, &mut within)
+                    self.exact(&point, &cell_faces, faces, &mut within)
                 });
                 *value = (exact - proxy(&map, normals, corners, &point, self.h)).to_array();
+            }
+            // A residual below a thousandth of the interpolation's tolerance everywhere (the
+            // proxy is exact but the cell's faces did not show it: a plane ending just beyond
+            // every node's reach) is dropped: the cell shares an exact map.
+            let negligible = residual
+                .iter()
+                .all(|v| (0..FIELD_COUNT).all(|f| v[f].abs() <= 1e-3 * self.linear_tolerance[f]));
+            if negligible {
+                out.cells.push((local as u16, map, None));
+                continue;
             }
             let linear_ok = (0..27).all(|n| {
                 let (i, j, k) = (n % 3, (n / 3) % 3, n / 9);

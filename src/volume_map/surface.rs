@@ -174,7 +174,11 @@ fn edge(sums: &mut FaceSums, a: [f64; 2], b: [f64; 2], z0: f64, basis: &[Vec3; 3
         }
         sums.singular += (z0.signum() * (z0 != 0.0) as u8 as f64 - z0) * dphi;
         sums.q += (q_spiky(1.0) - q_edge) * dphi;
-        let (nu, nv) = (u[0].hypot(u[1]), v[0].hypot(v[1]));
+        // Lengths of order 1 (h = 1): no overflow for `hypot` to guard, at a third of its cost.
+        let (nu, nv) = (
+            (u[0] * u[0] + u[1] * u[1]).sqrt(),
+            (v[0] * v[0] + v[1] * v[1]).sqrt(),
+        );
         let radial = in_plane_radial(r0_sq.sqrt(), abs_z);
         sums.in_plane[0] += radial * (v[1] / nv - u[1] / nu);
         sums.in_plane[1] += radial * (u[0] / nu - v[0] / nv);
