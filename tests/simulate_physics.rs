@@ -34,8 +34,21 @@ fn validation(name: &str) -> PathBuf {
 }
 
 fn preprocess(sb: &Sandbox, mesh: &Path, up: &str, cell: f64, band: f64, name: &str) -> PathBuf {
+    preprocess_with(sb, mesh, up, cell, band, name, &[])
+}
+
+/// [`preprocess`] with `extra` arguments (a volume map's `--support-radius`, `--fluid-side`).
+fn preprocess_with(
+    sb: &Sandbox,
+    mesh: &Path,
+    up: &str,
+    cell: f64,
+    band: f64,
+    name: &str,
+    extra: &[&str],
+) -> PathBuf {
     let out = sb.path(name);
-    let args = [
+    let mut args = vec![
         mesh.to_str().unwrap().to_string(),
         "-q".into(),
         "--up-axis".into(),
@@ -47,6 +60,7 @@ fn preprocess(sb: &Sandbox, mesh: &Path, up: &str, cell: f64, band: f64, name: &
         "-o".into(),
         out.to_str().unwrap().into(),
     ];
+    args.extend(extra.iter().map(|a| a.to_string()));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     sb.run(PREPROCESS, &args, None).ok();
     out
@@ -174,18 +188,27 @@ fn box_tank_keeps_every_particle_inside_with_both_methods() {
 /// A block of water on the bundled city's ground flowing against two buildings
 /// (tests/data/scenes/validation/city_block.toml), with each method.
 #[test]
-fn city_keeps_every_particle_out_of_buildings_and_ground_with_both_methods() {
+fn city_keeps_every_particle_out_of_buildings_and_ground_with_every_method() {
     let sb = Sandbox::new();
     let mesh = common::repo().join("scenes/city/city.obj");
-    // scenes/city/grid.mk: cell 0.65 m, band 1.3 m.
-    let grid = preprocess(&sb, &mesh, "y", 0.65, 1.3, "city.grid");
+    // Cell 0.65 m, band 1.3 m = h of the scene (s = 0.65 m), with the volume map for that h:
+    // one grid for the three methods (the paper's ignore the map).
+    let grid = preprocess_with(
+        &sb,
+        &mesh,
+        "y",
+        0.65,
+        1.3,
+        "city.grid",
+        &["--support-radius", "1.3", "--fluid-side", "outside"],
+    );
     let text = std::fs::read_to_string(validation("city_block.toml"))
         .unwrap()
         .replace(
             "mesh = \"../../../../scenes/city/city.obj\"",
             &format!("mesh = \"{}\"", mesh.display()),
         );
-    for method in ["distance", "intersection"] {
+    for method in ["distance", "intersection", "volume-map"] {
         let scene = sb.write(
             &format!("city_{method}.toml"),
             text.replace("method = \"distance\"", &format!("method = \"{method}\"")),
