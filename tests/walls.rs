@@ -1,8 +1,10 @@
 //! The volume-map wall model through the real binaries: a hydrostatic column at rest against
 //! `p = ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) in the interior and in
 //! the layers next to the floor and the walls; a dam break kept in its tank in every frame,
-//! byte-identical at 1 and 2 threads; and the refusals of a grid without a
-//! volume map for the scene, or of a scene that pairs the walls with the summation density.
+//! byte-identical at 1 and 2 threads; thin flow on a dry bed against Ritter's solution
+//! (tests/data/reference/ritter_1892_dry_bed_similarity.csv); and the refusals of a grid
+//! without a volume map for the scene, or of a scene that pairs the walls with the summation
+//! density.
 
 mod common;
 
@@ -288,6 +290,67 @@ fn dam_break_stays_in_the_tank_deterministically() {
                 &frame_path(&sb.path("two"), f)
             ),
             "frame {f} differs between 1 and 2 threads"
+        );
+    }
+}
+
+/// Thin flow on a dry bed (issue 10): tests/data/scenes/validation/ritter_dry_bed.toml, a
+/// reservoir h0 = 0.1 m deep and 5 h0 long released onto a dry quasi-2-D flume at 8 particles
+/// per h0, with the volume-map walls. Its level gauges at the dam site (ξ = (x − x_dam)/h0 = 0,
+/// where Ritter's depth is 4 h0/9 at every t > 0) and at ξ = 2, against Ritter's h/h0 at
+/// X = ξ/T (the reference file), over T = t √(g/h0) ∈ [3, 7], the middle of the wave: after the
+/// collapse's vertical accelerations, before the rarefaction reflected at the back wall
+/// reaches the gauges (examples/report/dam_break/ritter.rs derives the window). A few seconds.
+#[test]
+fn thin_flow_on_a_dry_bed_keeps_ritters_levels() {
+    let sb = Sandbox::new();
+    volume_map_scene(&sb, "ritter_dry_bed.toml", "ritter_flume.obj", |t| t);
+    let (h0, s) = (0.1, 0.0125);
+    tank_grid_with_volume_map(&sb, "ritter_flume.obj", 2.0 * s, "flume.grid");
+    sb.run(
+        SIMULATE,
+        &[
+            "ritter_dry_bed.toml",
+            "-o",
+            "out",
+            "--grid",
+            "flume.grid",
+            "-q",
+        ],
+        None,
+    )
+    .ok();
+    let gauges = common::f64_columns(&sb.path("out").join("_gauges.parquet"));
+    let ritter: Vec<(f64, f64)> = reference_rows("ritter_1892_dry_bed_similarity.csv")
+        .into_iter()
+        .map(|r| (r[0], r[1]))
+        .collect();
+    let scale = (G / h0).sqrt();
+    let time = &gauges["time"];
+    for (name, xi) in [("dam", 0.0), ("downstream", 2.0)] {
+        // The RMS of level/h0 − Ritter's over the window, each sample weighted by its step.
+        let (mut sum_sq, mut span) = (0.0, 0.0);
+        for k in 1..time.len() {
+            let t = time[k] * scale;
+            if (3.0..=7.0).contains(&t) {
+                let dt = time[k] - time[k - 1];
+                let error = gauges[name][k] / h0 - interpolate(&ritter, xi / t);
+                sum_sq += error * error * dt;
+                span += dt;
+            }
+        }
+        let rms = (sum_sq / span).sqrt();
+        eprintln!("level {name} (ξ = {xi}): RMS {:.2} % of h0", 100.0 * rms);
+        // Within 5 % of h0 (measured 2.15 % at the dam and 1.40 % downstream; the report's
+        // bins of ΔT = 0.05 give the same): 0.4 spacings, under the half spacing to
+        // which a surface made of particles is defined; the distance method is 22-25 % off
+        // here (docs/report.md), its push-out band holding the water up to 1.5 s = 19 % of h0
+        // off the floor, so the bound tells walls that hold the water on the floor from walls
+        // that lift it.
+        assert!(
+            rms < 0.05,
+            "level {name}: RMS {:.2} % of h0 against Ritter",
+            100.0 * rms
         );
     }
 }

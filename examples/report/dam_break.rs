@@ -12,9 +12,16 @@
 //!
 //! Errors are absolute, in Z (units of a), RMS and max over the points; the relative RMS of
 //! ΔZ/Z is given beside them. It does not model the gate, side-wall friction or air.
+//!
+//! Then issue 10's thin flow on a dry bed: the same front with the volume-map walls
+//! ([`volume_map`]), and a shallow reservoir's levels against Ritter's solution with both wall
+//! models ([`ritter`]), in one table.
 
 use crate::flume::{self, Flume, G};
-use crate::page::{sig, Context, Figure, Section, Series, Style};
+use crate::page::{keyed_rows, sig, Context, Figure, Section, Series, Style};
+
+mod ritter;
+mod volume_map;
 
 /// Column width a, m (2a high): dam_break_2d.toml.
 const A: f64 = 0.1;
@@ -150,6 +157,16 @@ fn score(front: &[(f64, f64)], reference: &[(f64, f64)]) -> Option<Score> {
     })
 }
 
+/// The RMS ΔZ of `front` over the points of both Martin & Moyce series pooled (the first two
+/// references), `None` where neither has a point.
+fn martin_moyce_rms(front: &[(f64, f64)], references: &[Reference]) -> Option<f64> {
+    let (sum_sq, points) = references[..2]
+        .iter()
+        .filter_map(|r| score(front, &r.3))
+        .fold((0.0, 0), |(s, n), sc| (s + sc.sum_sq, n + sc.points));
+    (points > 0).then(|| (sum_sq / points as f64).sqrt())
+}
+
 pub fn run(ctx: &Context) -> Result<Section, String> {
     let resolutions: Vec<f64> = ctx.pick(vec![8.0, 12.0], vec![10.0, 20.0, 30.0, 40.0]);
     let mut references: Vec<Reference> = Vec::new();
@@ -161,14 +178,16 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         .iter()
         .map(|&r| run_resolution(ctx, r))
         .collect::<Result<_, _>>()?;
+    // The volume-map walls at the three coarser spacings (a/s = 40 would add about twice the
+    // distance run's 64 s).
+    let volume_resolutions: Vec<f64> = ctx.pick(vec![8.0], vec![10.0, 20.0, 30.0]);
+    let volume_runs: Vec<volume_map::FrontRun> = volume_resolutions
+        .iter()
+        .map(|&r| volume_map::run_resolution(ctx, r))
+        .collect::<Result<_, _>>()?;
 
     // CSVs: the fronts, the references, the errors.
-    let mut rows = Vec::new();
-    for run in &runs {
-        for &(t, z) in &run.front {
-            rows.push(vec![run.a_over_s, t, z]);
-        }
-    }
+    let rows = keyed_rows(runs.iter().map(|r| (r.a_over_s, &r.front[..])));
     let front_csv = ctx.csv(
         "dam_break_front.csv",
         "floodsph dam-break surge front, quasi-2-D flume (column a = 0.1 m, 2a high, tank 6a, slab 8 particles thick).\n\
@@ -196,18 +215,13 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     let mut table = Vec::new();
     // Per reference: (s/a, rms) for the convergence rate.
     let mut by_reference: Vec<Vec<(f64, f64)>> = vec![Vec::new(); references.len()];
-    let mut headline_pool = (0.0, 0usize);
-    for (i, run) in runs.iter().enumerate() {
+    for run in &runs {
         let st = &run.stats;
-        for (k, (label, _, experiment, curve)) in references.iter().enumerate() {
+        for (k, (label, _, _, curve)) in references.iter().enumerate() {
             let Some(sc) = score(&run.front, curve) else {
                 continue;
             };
             by_reference[k].push((1.0 / run.a_over_s, sc.rms));
-            if i + 1 == runs.len() && *experiment && k < 2 {
-                headline_pool.0 += sc.sum_sq;
-                headline_pool.1 += sc.points;
-            }
             error_rows.push(vec![
                 run.a_over_s,
                 1.0 / run.a_over_s,
@@ -358,6 +372,14 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         self_rate.map_or("n/a (fewer than two coarser runs)".into(), |r| format!("{r:.2}")),
     ));
 
+    let rows = keyed_rows(volume_runs.iter().map(|r| (r.a_over_s, &r.front[..])));
+    let volume_csv = ctx.csv(
+        "dam_break_front_volume_map.csv",
+        "The front of dam_break_front.csv with the volume-map walls (box_tank::run_with_grid), sampled at the first step on or past each 0.05 in T.\n\
+         a_over_s: resolution; T = t sqrt(2 g / a) [-]; Z = (99th percentile of x + s/2) / a [-].",
+        &["a_over_s", "T", "Z"],
+        &rows,
+    )?;
     let mut front_fig = Figure::new(
         "dam_break_front.png",
         "Dam-break surge front Z(T)",
@@ -365,20 +387,26 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         "Z = x_front / a",
     )
     .caption(
-        "Simulated fronts (lines, one per resolution a/s) against Martin & Moyce 1952 (both column \
-         sizes) and Koshizuka & Oka 1996 (points); Koshizuka & Oka's MPS simulation dashed. Compared \
-         for T ≥ 1 and Z < 5.",
+        "Simulated fronts (lines, one per resolution a/s; with the volume-map walls, lines with \
+         points) against Martin & Moyce 1952 (both column sizes) and Koshizuka & Oka 1996 \
+         (points); Koshizuka & Oka's MPS simulation dashed. Compared for T ≥ 1 and Z < 5.",
     );
-    for run in &runs {
-        front_fig = front_fig.series(
-            Series::new(
-                &front_csv,
-                "T",
-                "Z",
-                &format!("floodsph a/s = {}", run.a_over_s),
-                Style::Line,
+    // The distance method's fronts (lines), the volume-map walls' (lines with points).
+    let curves = runs
+        .iter()
+        .map(|r| (&front_csv, "floodsph", Style::Line, r.a_over_s))
+        .chain(volume_runs.iter().map(|r| {
+            (
+                &volume_csv,
+                "floodsph volume-map walls,",
+                Style::LinePoints,
+                r.a_over_s,
             )
-            .filter("a_over_s", run.a_over_s),
+        }));
+    for (csv, label, style, a_over_s) in curves {
+        front_fig = front_fig.series(
+            Series::new(csv, "T", "Z", &format!("{label} a/s = {a_over_s}"), style)
+                .filter("a_over_s", a_over_s),
         );
     }
     for (k, (label, _, experiment, _)) in references.iter().enumerate() {
@@ -436,8 +464,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     let _ = self_csv;
 
     // Headline: the finest run against both Martin & Moyce series, pooled.
-    if headline_pool.1 > 0 {
-        let rms = (headline_pool.0 / headline_pool.1 as f64).sqrt();
+    if let Some(rms) = martin_moyce_rms(&finest.front, &references) {
         section.headline(
             format!(
                 "Dam-break front vs Martin & Moyce 1952 (both sizes, T ≥ 1), a/s = {}",
@@ -452,6 +479,26 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         );
     }
     section.text(explanation(&runs, &references, self_rate));
+
+    let fronts: Vec<ritter::Front> = runs
+        .iter()
+        .map(|r| (0, r.a_over_s, &r.front, r.stats.wall_seconds))
+        .chain(
+            volume_runs
+                .iter()
+                .map(|r| (1, r.a_over_s, &r.front, r.wall)),
+        )
+        .map(|(method, a_over_s, front, wall)| ritter::Front {
+            method,
+            a_over_s,
+            rms: martin_moyce_rms(front, &references).unwrap_or(f64::NAN),
+            wall,
+        })
+        .collect();
+    // The Ritter flume (2.5 times the column's particles at a spacing, about twice the steps) at
+    // the two coarser of the same spacings: a/s = 30 would add some 300 s of wall time.
+    let ritter_resolutions = ctx.pick(vec![8.0], vec![10.0, 20.0]);
+    ritter::run(ctx, &ritter_resolutions, &fronts, &mut section)?;
     Ok(section)
 }
 

@@ -1,10 +1,12 @@
 //! A dam break in a closed box tank, run as `simulate` runs it (`floodsph::simulation::run`, a
 //! scene written as TOML, frames and `OUT/_gauges.parquet`) and read back through its pressure
-//! gauges: shared by the `lobovsky` case and the volume-map walls of the `wall_pressure` case.
+//! and level gauges: shared by the `lobovsky` case, the volume-map walls of the `wall_pressure`
+//! case and the Ritter and Martin & Moyce runs of the `dam_break` case.
 //!
 //! The scene sets only what the geometry requires: the tank (a box model, fluid inside), the
-//! water column at its upstream wall (x = 0), the spacing, the wall model, the pressure gauges
-//! (docs/scene.md, `[[gauge]]`) and the duration; every other value is the scene default. The
+//! water column at its upstream wall (x = 0), the spacing, the wall model, the pressure and
+//! level gauges (docs/scene.md, `[[gauge]]`) and the duration; every other value is the scene
+//! default. The
 //! grid is built in process as `preprocess --support-radius h --fluid-side inside` builds it
 //! (cell h/2, band h, the volume map for the scene's h), so that one grid serves the three wall
 //! models (the distance and intersection methods ignore the volume map).
@@ -20,7 +22,7 @@ use floodsph::distance_grid::GridParams;
 use floodsph::geometry::Vec3;
 use floodsph::scene::Scene;
 use floodsph::simulation::{self, RunOptions, SimulationError};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Frames per second of the runs (the frames are not read: the gauges are).
@@ -28,13 +30,14 @@ pub const FPS: f64 = 10.0;
 
 /// A closed tank `[0, size]` with the water column `[0, column]` against its upstream wall, at
 /// particle spacing `spacing`, run for `duration` s (rounded up to whole frames), with pressure
-/// gauges `(name, point)`.
+/// gauges `(name, point)` and level gauges `(name, [x, y])`.
 pub struct Tank {
     pub size: Vec3,
     pub column: Vec3,
     pub spacing: f64,
     pub duration: f64,
     pub gauges: Vec<(String, Vec3)>,
+    pub levels: Vec<(String, [f64; 2])>,
 }
 
 /// What one run gave.
@@ -45,9 +48,11 @@ pub struct GaugeRun {
     pub wall: f64,
     /// Time (s) and reason of a blow-up; the gauges up to it are kept.
     pub blow_up: Option<(f64, String)>,
-    /// The gauges' sample times, s, and per gauge its pressure at them, Pa.
+    /// The gauges' sample times, s, per pressure gauge its pressure at them, Pa, and per level
+    /// gauge the water depth, m.
     pub time: Vec<f64>,
     pub pressure: Vec<Vec<f64>>,
+    pub level: Vec<Vec<f64>>,
     /// The resolved scene (its defaults are what the run used).
     pub scene: Scene,
 }
@@ -78,12 +83,22 @@ impl Tank {
                 p.x, p.y, p.z
             ));
         }
+        for (name, [x, y]) in &self.levels {
+            text.push_str(&format!(
+                "\n[[gauge]]\nname = \"{name}\"\nkind = \"level\"\nposition = [{x}, {y}]\n"
+            ));
+        }
         text
     }
 
     /// The scene with `collision.method = method`, as if it were the file `dir/tank.toml`.
     pub fn scene(&self, dir: &Path, method: &str) -> Result<Scene, String> {
         Scene::parse(&self.scene_text(method), &dir.join("tank.toml")).map_err(|e| chain(&e))
+    }
+
+    /// The grid file [`Tank::prepare`] writes into `dir`.
+    pub fn grid(dir: &Path) -> PathBuf {
+        dir.join("tank.grid")
     }
 
     /// Writes the tank's mesh (headed by `comment`) and its grid with the volume map into
@@ -94,12 +109,7 @@ impl Tank {
             .map_err(|e| format!("{}: {e}", mesh.display()))?;
         let scene = self.scene(dir, "volume-map")?;
         let params = GridParams::for_support_radius(scene.physics.support_radius);
-        scene_runs::build_grid_with_map(
-            &scene,
-            params,
-            Some(FluidSide::Inside),
-            &dir.join("tank.grid"),
-        )
+        scene_runs::build_grid_with_map(&scene, params, Some(FluidSide::Inside), &Tank::grid(dir))
     }
 
     /// Runs the scene with `method` in `dir` (after [`Tank::prepare`]) and reads its gauges.
@@ -108,7 +118,7 @@ impl Tank {
         let output = dir.join(method);
         let options = RunOptions {
             output: output.clone(),
-            grid: Some(dir.join("tank.grid")),
+            grid: Some(Tank::grid(dir)),
             resume: false,
             quiet: true,
             max_memory: floodsph::memory::default_max_memory(),
@@ -135,14 +145,20 @@ impl Tank {
         let time = columns
             .remove("time")
             .ok_or("_gauges.parquet: no time column")?;
+        let mut column = |name: &String| {
+            columns
+                .remove(name)
+                .ok_or_else(|| format!("_gauges.parquet: no column {name}"))
+        };
         let pressure = self
             .gauges
             .iter()
-            .map(|(name, _)| {
-                columns
-                    .remove(name)
-                    .ok_or_else(|| format!("_gauges.parquet: no column {name}"))
-            })
+            .map(|(name, _)| column(name))
+            .collect::<Result<_, _>>()?;
+        let level = self
+            .levels
+            .iter()
+            .map(|(name, _)| column(name))
             .collect::<Result<_, _>>()?;
         // The frames are not needed; the scratch directory goes with the case anyway.
         let _ = std::fs::remove_dir_all(&output);
@@ -153,6 +169,7 @@ impl Tank {
             blow_up,
             time,
             pressure,
+            level,
             scene,
         })
     }

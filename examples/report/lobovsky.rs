@@ -186,6 +186,7 @@ fn tank(s: f64, duration: f64) -> Tank {
             .iter()
             .map(|&(name, z)| (name.to_string(), Vec3::new(l, 0.5 * w, z)))
             .collect(),
+        levels: Vec::new(),
     }
 }
 

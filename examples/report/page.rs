@@ -287,6 +287,15 @@ impl Section {
     }
 }
 
+/// The rows `[key, x, y]` of curves given as `(key, points)`: one CSV for a figure's curves,
+/// told apart by a [`Series::filter`] on the key column.
+pub fn keyed_rows<'a>(curves: impl IntoIterator<Item = (f64, &'a [(f64, f64)])>) -> Vec<Vec<f64>> {
+    curves
+        .into_iter()
+        .flat_map(|(key, points)| points.iter().map(move |&(x, y)| vec![key, x, y]))
+        .collect()
+}
+
 /// Formats `x` with `digits` significant digits (tables).
 pub fn sig(x: f64, digits: usize) -> String {
     if x == 0.0 || !x.is_finite() {

@@ -11,7 +11,7 @@
 use super::{metrics, Metrics, BIN, FIRST_IMPACT, H, METRIC_HEADER, SENSOR_HEIGHT, TAU_END};
 use crate::flume::{self, G, SLAB_PARTICLES};
 use crate::gauged_tank::{bin_means, Tank};
-use crate::page::{sig, Context, Figure, Section, Series, Style};
+use crate::page::{keyed_rows, sig, Context, Figure, Section, Series, Style};
 use floodsph::geometry::Vec3;
 
 /// The brief's target for the first peak: within 20 % of the measured one.
@@ -51,6 +51,7 @@ fn run_resolution(
             "sensor".into(),
             Vec3::new(length, 0.5 * width, SENSOR_HEIGHT * H),
         )],
+        levels: Vec::new(),
     };
     let scratch = ctx.scratch()?;
     tank.prepare(scratch.path(), "closed box tank of the Buchner 2002 flume")?;
@@ -111,10 +112,7 @@ pub fn run(
         .iter()
         .map(|&r| run_resolution(ctx, r, references))
         .collect::<Result<_, _>>()?;
-    let rows: Vec<Vec<f64>> = runs
-        .iter()
-        .flat_map(|r| r.signal.iter().map(|&(t, p)| vec![r.h_over_s, t, p]))
-        .collect();
+    let rows = keyed_rows(runs.iter().map(|r| (r.h_over_s, &r.signal[..])));
     let csv = ctx.csv(
         "wall_pressure_gauge.csv",
         "floodsph dam break against the downstream wall (Buchner 2002 flume, as wall_pressure_sensor.csv) with the volume-map walls:\n\
