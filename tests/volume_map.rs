@@ -1,6 +1,7 @@
 //! The volume map against the exact surface integrals: at random points of the band of a box
 //! tank and a torus (closed meshes, where the inside test of the grid is exact), the map's
-//! fields (proxy planes + interpolated residual) against `fields_from_faces` over all faces.
+//! fields (proxy planes + interpolated residual) against `fields_from_faces` over all faces; and
+//! a ground sheet tiled with T-junctions, exact along its seams.
 
 use floodsph::distance_grid::{BuildOptions, DistanceGrid, GridParams};
 use floodsph::geometry::Vec3;
@@ -143,4 +144,60 @@ fn torus_map_matches_the_exact_integrals() {
             (9e-3, 1.4e-3),
         ],
     );
+}
+
+/// A ground sheet `[0, 4] × [0, 2]` at z = 0, facing up: the left half two triangles, the right
+/// half a 2 × 2 grid of quads, so that with `t_junctions` the seam x = 2 carries a vertex (y = 1)
+/// on the left half's edge (the city's ground is tiled so); without, the left half is a 2 × 2
+/// grid too.
+fn ground(t_junctions: bool) -> TriMesh {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    let mut quad = |x0: f64, y0: f64, x1: f64, y1: f64| {
+        let base = vertices.len() as u32;
+        for (x, y) in [(x0, y0), (x1, y0), (x1, y1), (x0, y1)] {
+            vertices.push(Vec3::new(x, y, 0.0));
+        }
+        triangles.push([base, base + 1, base + 2]);
+        triangles.push([base, base + 2, base + 3]);
+    };
+    if t_junctions {
+        quad(0.0, 0.0, 2.0, 2.0);
+    } else {
+        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            quad(x, y, x + 1.0, y + 1.0);
+        }
+    }
+    for (x, y) in [(2.0, 0.0), (3.0, 0.0), (2.0, 1.0), (3.0, 1.0)] {
+        quad(x, y, x + 1.0, y + 1.0);
+    }
+    TriMesh::from_triangles(&vertices, &triangles)
+        .expect("valid sheet")
+        .0
+}
+
+#[test]
+fn a_ground_tiled_with_t_junctions_is_exact_along_its_seams() {
+    let h = 0.2;
+    let (grid, map) = grid_and_map(ground(true), 0.1, h);
+    let (_, plain) = grid_and_map(ground(false), 0.1, h);
+    // The seam adds no residual cell (only the sheet's border has them, the same in both
+    // tilings): the build sees the left half's edge covered by the right half's reversed
+    // collinear edges.
+    assert_eq!(map.counts(), plain.counts(), "(cells, linear, quadratic)");
+    // Over the seam, away from the border, the map is the plane's closed form: exact up to
+    // rounding (1e-12 of the scale; an interpolated residual would leave its 1e-3 tolerance).
+    let n = Vec3::new(0.0, 0.0, 1.0);
+    for k in 0..200 {
+        let t = k as f64 / 200.0;
+        let p = Vec3::new(2.0 + 0.3 * (t - 0.5), 0.5 + t, 0.95 * h * t);
+        let got = map.fields(&grid, &p).expect("mapped");
+        // As the proxy evaluates a plane: the signed distance along the outward normal.
+        let exact = floodsph::volume_map::half_space(n.dot(&p), &n, h);
+        let e = (got - exact).to_array();
+        assert!(
+            e.iter().all(|v| v.abs() <= 1e-12 * (1.0 + 15.0 / (h * h))),
+            "{p:?}: {e:?}"
+        );
+    }
 }

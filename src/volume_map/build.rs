@@ -317,10 +317,15 @@ impl Context<'_> {
     /// `reach_cell` of `centre`: every edge without a consistently wound neighbour is, inside
     /// the ball, covered by the reversed collinear edges of other faces of `near` (a ground
     /// tiled with T-junctions, whose edges `edge_neighbours` cannot pair).
-    fn plane_covered(&self, centre: &Vec3, near: &[(f64, u32)]) -> bool {
+    /// `intervals` is scratch.
+    fn plane_covered(
+        &self,
+        centre: &Vec3,
+        near: &[(f64, u32)],
+        intervals: &mut Vec<(f64, f64)>,
+    ) -> bool {
         let corners = self.grid.face_corners();
         let reach2 = self.reach_cell * self.reach_cell;
-        let mut intervals: Vec<(f64, f64)> = Vec::new();
         for &(_, f) in near {
             for e in 0..3 {
                 if self.neighbours[f as usize][e] != NONE {
@@ -366,7 +371,7 @@ impl Context<'_> {
                 intervals.sort_by(|x, y| x.0.total_cmp(&y.0));
                 let slack = self.length_tolerance / length;
                 let mut reached = t0;
-                for &(u, v) in &intervals {
+                for &(u, v) in intervals.iter() {
                     if u > reached + slack {
                         break;
                     }
@@ -396,6 +401,7 @@ impl Context<'_> {
         };
         let mut near: Vec<(f64, u32)> = Vec::new();
         let mut cell_faces: Vec<u32> = Vec::new();
+        let mut intervals: Vec<(f64, f64)> = Vec::new();
         let mut planes: Vec<u32> = Vec::new();
         let mut covers: Vec<bool> = Vec::new();
         for local in 0..BRICK_CELLS {
@@ -476,7 +482,9 @@ impl Context<'_> {
                 out.cells.push((local as u16, map, None));
                 continue;
             }
-            let complete = distinct == 1 && planes.len() == 1 && self.plane_covered(&centre, &near);
+            let complete = distinct == 1
+                && planes.len() == 1
+                && self.plane_covered(&centre, &near, &mut intervals);
             // A cell wholly inside the solid (its centre deeper than its half-diagonal) holds no
             // fluid for a map built for one side: the proxy alone is kept there.
             // The faces a point of the cell can reach, ascending: they hold the nearest face
