@@ -382,6 +382,28 @@ fn resume_after_kill_gives_the_same_bytes_with_volume_map_walls() {
     }
 }
 
+/// The same with DFSPH (`[solver] kind = "dfsph"`) and the volume-map walls: the checkpoint
+/// holds the solves' warm starts, and the resumed run gives the same frames and loads.
+#[test]
+fn resume_after_kill_gives_the_same_bytes_with_dfsph() {
+    let sb = Sandbox::new();
+    let scene = scene_copy(&sb, "small_dam.toml", "small_tank.obj", |t| {
+        t.replace("method = \"distance\"", "method = \"volume-map\"")
+            .replace("[model]", "[solver]\nkind = \"dfsph\"\n\n[model]")
+    });
+    common::tank_grid_with_volume_map(&sb, "small_tank.obj", 0.04, "mapped.grid");
+    let g = sb.path("mapped.grid");
+    resume_after_kill(&sb, &scene, &g);
+    let (a, b) = (
+        sb.path("reference").join("_loads.parquet"),
+        sb.path("killed").join("_loads.parquet"),
+    );
+    assert!(
+        common::same_bytes(&a, &b),
+        "_loads.parquet differs after --resume"
+    );
+}
+
 /// The same with an inviscid fluid, where the recomputed accelerations are exact: the kill,
 /// the readable frames and the resumption are checked.
 #[test]

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{data, read_frames, reference_rows, same_bytes, tank_grid_with_volume_map, Sandbox};
+use common::{data, read_frames, same_bytes, tank_grid_with_volume_map, Sandbox};
 use floodsph::frames::{frame_path, list_frames, FrameData};
 use floodsph::geometry::Vec3;
 use floodsph::scene::Scene;
@@ -35,22 +35,6 @@ fn preprocess(sb: &Sandbox, mesh: &str, extra: &[&str], grid: &str) {
     let mut args = vec![mesh, "-q", "--up-axis", "z", "-o", grid];
     args.extend_from_slice(extra);
     sb.run(PREPROCESS, &args, None).ok();
-}
-
-/// `(z/H, p/(ρ g H))` of the reference file.
-fn reference() -> Vec<(f64, f64)> {
-    reference_rows("hydrostatic_tank_pressure.csv")
-        .into_iter()
-        .map(|f| (f[0], f[2]))
-        .collect()
-}
-
-fn interpolate(curve: &[(f64, f64)], x: f64) -> f64 {
-    let w = curve
-        .windows(2)
-        .find(|w| x >= w[0].0 && x <= w[1].0)
-        .unwrap_or_else(|| panic!("{x} outside the reference"));
-    w[0].1 + (x - w[0].0) / (w[1].0 - w[0].0) * (w[1].1 - w[0].1)
 }
 
 /// A 0.4 m column in a 0.2 m square tank (10 particles across, h = 2 s = 4 cm) released at rest
@@ -99,51 +83,10 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
         (surface - 0.4).abs() < 0.5 * s,
         "surface settled at {surface:.4} m (column 0.4 m)"
     );
-    let reference = reference();
     let rho_g_h = rho0 * G * surface;
     let layers = (surface / s).floor() as usize;
-    // Layer sums over the late frames: (interior z, p, count), (wall z, p, count).
-    let mut interior = vec![(0.0, 0.0, 0usize); layers + 1];
-    let mut wall = vec![(0.0, 0.0, 0usize); layers + 1];
-    for frame in &late {
-        let pressure = frame.pressure.as_ref().unwrap();
-        for (p, &pr) in frame.position.iter().zip(pressure) {
-            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
-            let k = ((z / s).floor() as usize).min(layers);
-            let near_wall = x < h || x > 0.2 - h || y < h || y > 0.2 - h;
-            let sums = if near_wall {
-                &mut wall[k]
-            } else {
-                &mut interior[k]
-            };
-            sums.0 += z;
-            sums.1 += pr as f64;
-            sums.2 += 1;
-        }
-    }
-    let mut worst = (0.0f64, 0.0f64);
-    // Every layer but the top two (the free surface's ripple).
-    for k in 0..layers.saturating_sub(1) {
-        for (which, sums) in [(0, &interior[k]), (1, &wall[k])] {
-            if sums.2 == 0 {
-                continue;
-            }
-            let z = sums.0 / sums.2 as f64;
-            let mean = sums.1 / sums.2 as f64;
-            let expected = rho_g_h * interpolate(&reference, z / surface);
-            let error = (mean - expected) / rho_g_h;
-            eprintln!(
-                "layer {k:2} {} z {z:.4}: p {mean:7.1} Pa, ρ g (H − z) {expected:7.1} Pa, {:+.2} % of ρ g H",
-                if which == 0 { "interior" } else { "walls   " },
-                100.0 * error
-            );
-            if which == 0 {
-                worst.0 = worst.0.max(error.abs());
-            } else {
-                worst.1 = worst.1.max(error.abs());
-            }
-        }
-    }
+    let (interior, wall) = common::column_layers(&late, (s, h, 0.2), layers);
+    let worst = common::worst_layer_errors((&interior, &wall), surface, rho_g_h);
     // The pressure at one depth is the same next to the walls as inside: within 0.5 % of
     // ρ g H (measured at most 0.33 %), where the paper's walls leave the wall layers near 0 Pa.
     for k in 0..layers.saturating_sub(1) {

@@ -42,7 +42,7 @@ use crate::eos::EquationOfState;
 use crate::gauges::Gauge;
 use crate::geometry::Vec3;
 use crate::mesh::UpAxis;
-use crate::solver::{DensityModel, NeighbourMethod, SurfaceTension, TimeStepping};
+use crate::solver::{DensityModel, NeighbourMethod, SolverKind, SurfaceTension, TimeStepping};
 
 pub use error::SceneError;
 
@@ -65,7 +65,12 @@ pub struct Scene {
     /// Boxes filled with fluid at rest at t = 0.
     pub fluid: Vec<Aabb>,
     pub physics: Physics,
+    /// WCSPH's time stepping (DFSPH steps by its own settings in `solver`).
     pub time_stepping: TimeStepping,
+    /// WCSPH (the default, left out of the JSON so that the scenes written before the choice
+    /// keep their hash) or DFSPH with its settings.
+    #[serde(default, skip_serializing_if = "SolverKind::is_wcsph")]
+    pub solver: SolverKind,
     /// The static obstacle (a city, a tank); `None`: the domain box only.
     pub model: Option<Model>,
     /// Collision with the model; present exactly when `model` is.

@@ -32,6 +32,8 @@ pub(crate) struct SceneFile {
     pub physics: PhysicsFile,
     #[serde(default)]
     pub time_stepping: TimeSteppingFile,
+    #[serde(default)]
+    pub solver: SolverFile,
     pub model: Option<ModelFile>,
     #[serde(default)]
     pub collision: CollisionFile,
@@ -118,12 +120,32 @@ pub(crate) enum TimeSteppingKind {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct TimeSteppingFile {
-    #[serde(default)]
-    pub method: TimeSteppingKind,
+    pub method: Option<TimeSteppingKind>,
     pub dt: Option<f64>,
     pub cfl: Option<f64>,
     pub force_factor: Option<f64>,
     pub max_dt: Option<f64>,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum SolverKindName {
+    Wcsph,
+    Dfsph,
+}
+
+/// `[solver]`: the kind, and DFSPH's settings (flat keys, refused for `wcsph`).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SolverFile {
+    pub kind: Option<SolverKindName>,
+    pub density_tolerance: Option<f64>,
+    pub divergence_tolerance: Option<f64>,
+    /// Signed, so that a negative count gets the range message rather than toml's.
+    pub max_iterations: Option<i64>,
+    pub cfl: Option<f64>,
+    pub min_time_step: Option<f64>,
+    pub max_time_step: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

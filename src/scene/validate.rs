@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use super::locate;
 use super::schema::{
     BoxFile, EquationOfStateFile, EquationOfStateKind, ModelFile, PhysicsFile, SceneFile,
-    TimeSteppingFile, TimeSteppingKind,
+    SolverFile, SolverKindName, TimeSteppingFile, TimeSteppingKind,
 };
 use super::{
     frame_count, lattice, Aabb, Collision, CollisionMethod, Column, GradientCorrection, Model,
@@ -33,7 +33,8 @@ use crate::eos::EquationOfState;
 use crate::gauges::{Gauge, GaugeKind};
 use crate::mesh::UpAxis;
 use crate::solver::{
-    particle_mass_for_spacing, DensityModel, NeighbourMethod, SurfaceTension, TimeStepping,
+    particle_mass_for_spacing, DensityModel, DfsphSettings, NeighbourMethod, SolverKind,
+    SurfaceTension, TimeStepping,
 };
 
 /// Water at 20 °C.
@@ -96,6 +97,7 @@ fn choices(key: &str) -> Option<&'static str> {
     Some(match key {
         "physics.equation_of_state.kind" => "`linear`, `tait`",
         "time_stepping.method" => "`fixed`, `adaptive`",
+        "solver.kind" => "`wcsph`, `dfsph`",
         "model.up_axis" => "`y`, `z`",
         "model.fluid_side" => "`outside`, `inside`",
         "collision.method" => "`distance`, `intersection`, `volume-map`",
@@ -254,8 +256,9 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
         .model
         .as_ref()
         .map(|_| raw.collision.method.unwrap_or(CollisionMethod::Distance));
-    let physics = resolve_physics(&raw.physics, check, spacing, &fluid, method)?;
     let frame_interval = 1.0 / fps;
+    let solver = resolve_solver(&raw.solver, &raw.time_stepping, check, frame_interval)?;
+    let physics = resolve_physics(&raw.physics, check, spacing, &fluid, (method, &solver))?;
     let time_stepping = resolve_time_stepping(&raw.time_stepping, check, frame_interval)?;
 
     let (model, collision) = match raw.model {
@@ -296,6 +299,7 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
         fluid,
         physics,
         time_stepping,
+        solver,
         model,
         collision,
         neighbour_search: raw
@@ -330,13 +334,108 @@ fn resolve(raw: SceneFile, check: &Checker<'_>, directory: PathBuf) -> Result<Sc
     Ok(scene)
 }
 
+/// `[solver]`: the kind and, for DFSPH, its settings (every key refused by WCSPH, and
+/// `[time_stepping]` refused by DFSPH, which steps by its own).
+fn resolve_solver(
+    raw: &SolverFile,
+    stepping: &TimeSteppingFile,
+    check: &Checker<'_>,
+    frame_interval: f64,
+) -> Result<SolverKind> {
+    let kind = raw.kind.unwrap_or(SolverKindName::Wcsph);
+    if kind == SolverKindName::Wcsph {
+        let why = "by kind = \"wcsph\" (it steps by [time_stepping])";
+        check.unused("solver.density_tolerance", raw.density_tolerance, why)?;
+        check.unused("solver.divergence_tolerance", raw.divergence_tolerance, why)?;
+        check.unused(
+            "solver.max_iterations",
+            raw.max_iterations.map(|n| n as f64),
+            why,
+        )?;
+        check.unused("solver.cfl", raw.cfl, why)?;
+        check.unused("solver.min_time_step", raw.min_time_step, why)?;
+        check.unused("solver.max_time_step", raw.max_time_step, why)?;
+        return Ok(SolverKind::Wcsph);
+    }
+    let given = stepping.method.is_some()
+        || [
+            stepping.dt,
+            stepping.cfl,
+            stepping.force_factor,
+            stepping.max_dt,
+        ]
+        .iter()
+        .any(Option::is_some);
+    if given {
+        return Err(check.fail(
+            "time_stepping",
+            "not used by solver.kind = \"dfsph\", which steps by solver.cfl, \
+             solver.min_time_step and solver.max_time_step: remove [time_stepping]",
+        ));
+    }
+    let defaults = DfsphSettings::default();
+    let fraction = |key: &str, value: Option<f64>, default: f64| match value {
+        Some(value) => check.within(key, value, 0.0, 0.1, true),
+        None => Ok(default),
+    };
+    let max_iterations = match raw.max_iterations {
+        Some(n) if (2..=100_000).contains(&n) => n as u32,
+        Some(n) => {
+            return Err(check.fail(
+                "solver.max_iterations",
+                format!("expected a whole number in [2, 100000] (the constant-density solve takes at least 2), got {n}"),
+            ))
+        }
+        None => defaults.max_iterations,
+    };
+    let min_time_step = match raw.min_time_step {
+        Some(value) => check.positive("solver.min_time_step", value, "s")?,
+        None => defaults.min_time_step.min(frame_interval),
+    };
+    let max_time_step = match raw.max_time_step {
+        Some(value) => check.positive("solver.max_time_step", value, "s")?,
+        None => defaults
+            .max_time_step
+            .min(frame_interval)
+            .max(min_time_step),
+    };
+    if max_time_step < min_time_step {
+        return Err(check.fail(
+            "solver.max_time_step",
+            format!(
+                "expected at least solver.min_time_step ({min_time_step} s), got {max_time_step} s"
+            ),
+        ));
+    }
+    Ok(SolverKind::Dfsph(DfsphSettings {
+        density_tolerance: fraction(
+            "solver.density_tolerance",
+            raw.density_tolerance,
+            defaults.density_tolerance,
+        )?,
+        divergence_tolerance: fraction(
+            "solver.divergence_tolerance",
+            raw.divergence_tolerance,
+            defaults.divergence_tolerance,
+        )?,
+        max_iterations,
+        cfl: match raw.cfl {
+            Some(value) => check.within("solver.cfl", value, 0.0, 1.0, true)?,
+            None => defaults.cfl,
+        },
+        min_time_step,
+        max_time_step,
+    }))
+}
+
 fn resolve_physics(
     raw: &PhysicsFile,
     check: &Checker<'_>,
     spacing: f64,
     fluid: &[Aabb],
-    method: Option<CollisionMethod>,
+    (method, solver): (Option<CollisionMethod>, &SolverKind),
 ) -> Result<Physics> {
+    let dfsph = !solver.is_wcsph();
     let rest_density = match raw.rest_density {
         Some(value) => check.positive("physics.rest_density", value, "kg/m³")?,
         None => WATER_DENSITY,
@@ -371,6 +470,9 @@ fn resolve_physics(
         Some(value) => {
             check.non_negative("physics.artificial_viscosity", value, "Monaghan alpha")?
         }
+        // DFSPH holds the density without the acoustic noise that WCSPH's α damps (its
+        // module doc): off unless asked.
+        None if dfsph => 0.0,
         None => 0.05,
     };
     let gravity = match raw.gravity {
@@ -383,6 +485,22 @@ fn resolve_physics(
         None => [0.0, 0.0, -STANDARD_GRAVITY],
     };
     let g = magnitude(gravity);
+    if dfsph {
+        let eos = &raw.equation_of_state;
+        for (key, value) in [
+            ("stiffness", eos.stiffness),
+            ("speed_of_sound", eos.speed_of_sound),
+            ("gamma", eos.gamma),
+        ] {
+            check.unused(
+                &format!("physics.equation_of_state.{key}"),
+                value,
+                "by solver.kind = \"dfsph\" (its pressure comes from its solves)",
+            )?;
+        }
+    }
+    // With DFSPH the derived Tait equation stays only as the blow-up speed (10 × the free-fall
+    // speed of the column).
     let equation_of_state = resolve_equation_of_state(&raw.equation_of_state, check, g, fluid)?;
     let surface_tension = match &raw.surface_tension {
         None => None,
@@ -407,12 +525,18 @@ fn resolve_physics(
     // 2.6 % of ρ0 for a lattice layer half a spacing from a wall (the Tait pressure of that is
     // about three times ρ g H of a 0.4 m column: measured, the column splashes up 0.2 m).
     let volume_map = method == Some(CollisionMethod::VolumeMap);
-    let density = raw.density.unwrap_or(if volume_map {
+    let density = raw.density.unwrap_or(if volume_map && !dfsph {
         DensityModel::Continuity
     } else {
         DensityModel::Summation
     });
-    if volume_map && density == DensityModel::Summation {
+    if dfsph && density == DensityModel::Continuity {
+        return Err(check.fail(
+            "physics.density",
+            "solver.kind = \"dfsph\" needs density = \"summation\": its solves hold the summed density (with the walls' share) at the rest density (remove the key or set it to \"summation\")",
+        ));
+    }
+    if volume_map && !dfsph && density == DensityModel::Summation {
         return Err(check.fail(
             "physics.density",
             "collision.method = \"volume-map\" needs density = \"continuity\": the summation density adds the walls' continuous volume to the fluid's discrete sums, which disagree by 2.6 % of the rest density at a wall (remove the key or set it to \"continuity\")",
@@ -431,11 +555,19 @@ fn resolve_physics(
         (None, DensityModel::Continuity) => DEFAULT_DENSITY_DIFFUSION,
         (None, DensityModel::Summation) => 0.0,
     };
-    let gradient_correction = raw.gradient_correction.unwrap_or(if volume_map {
+    // DFSPH: the lattice scale of its poly6 gradient makes the solves' pressure ρ g (H − z) at
+    // rest (without it 1 / 1.055 of that, `solver::lattice_poly6_gradient_scale`).
+    let gradient_correction = raw.gradient_correction.unwrap_or(if volume_map || dfsph {
         GradientCorrection::Lattice
     } else {
         GradientCorrection::None
     });
+    if dfsph && gradient_correction == GradientCorrection::Kernel {
+        return Err(check.fail(
+            "physics.gradient_correction",
+            "\"kernel\" is not supported by solver.kind = \"dfsph\": use \"lattice\" (its default) or \"none\"",
+        ));
+    }
     Ok(Physics {
         rest_density,
         particle_mass: particle_mass_for_spacing(rest_density, spacing, support_radius),
@@ -517,7 +649,7 @@ fn resolve_time_stepping(
     check: &Checker<'_>,
     frame_interval: f64,
 ) -> Result<TimeStepping> {
-    match raw.method {
+    match raw.method.unwrap_or_default() {
         TimeSteppingKind::Fixed => {
             let why = "by method = \"fixed\"";
             check.unused("time_stepping.cfl", raw.cfl, why)?;

@@ -44,6 +44,10 @@ const CHECKPOINT: u64 = PARTICLES + 24;
 const CONTINUITY: u64 = 8;
 /// The kernel correction's 3 × 3 matrix (f64).
 const KERNEL_CORRECTION: u64 = 72;
+/// DFSPH (`solver/bender2015.rs`): factor, both warm starts, increments, residuals, walls'
+/// volume, zero pressure and permutation scratch (f64), walls' gradient (3 × f64), and the warm
+/// starts in the checkpoint (2 × f64).
+const DFSPH: u64 = 8 * 8 + 24 + 16;
 /// Neighbour indices (u32, the half lists and their transpose: each pair twice) per neighbour
 /// on the initial lattice, with half again for compression and the lists' growth slack.
 const LIST_BYTES_PER_NEIGHBOUR: f64 = 4.0 * 1.5;
@@ -64,8 +68,9 @@ pub fn estimate(scene: &Scene) -> MemoryEstimate {
         GradientCorrection::Kernel => KERNEL_CORRECTION,
         _ => 0,
     };
+    let dfsph = if scene.solver.is_wcsph() { 0 } else { DFSPH };
     let fixed = PARTICLES + PERMUTE_SCRATCH + SOLVER + SEARCH + FRAME_WRITER + CHECKPOINT;
-    let bytes_per_particle = fixed + lists + continuity + correction;
+    let bytes_per_particle = fixed + lists + continuity + correction + dfsph;
     let particles = scene.particle_count();
     MemoryEstimate {
         particles,

@@ -70,6 +70,46 @@ pub struct RunSummary {
     pub mean_neighbours: f64,
     /// Largest compression seen, `(ρ − ρ0) / ρ0`.
     pub max_compression: f64,
+    /// DFSPH's solves over this invocation's steps (`None` for WCSPH).
+    pub solves: Option<SolveTotals>,
+}
+
+/// DFSPH's solves summed over steps.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct SolveTotals {
+    pub steps: u64,
+    pub density_iterations: u64,
+    pub divergence_iterations: u64,
+    /// Σ of each step's density error reached.
+    pub density_error_sum: f64,
+    /// The largest density error a step's solve reached.
+    pub density_error_max: f64,
+}
+
+impl SolveTotals {
+    fn add(&mut self, stats: &StepStats) {
+        if let Some(s) = &stats.solve {
+            self.steps += 1;
+            self.density_iterations += u64::from(s.density_iterations);
+            self.divergence_iterations += u64::from(s.divergence_iterations);
+            self.density_error_sum += s.density_error;
+            self.density_error_max = self.density_error_max.max(s.density_error);
+        }
+    }
+
+    /// Mean iterations per step of the constant-density and the divergence-free solve.
+    pub fn mean_iterations(&self) -> (f64, f64) {
+        let n = self.steps.max(1) as f64;
+        (
+            self.density_iterations as f64 / n,
+            self.divergence_iterations as f64 / n,
+        )
+    }
+
+    /// The mean over steps of the density error reached.
+    pub fn mean_density_error(&self) -> f64 {
+        self.density_error_sum / self.steps.max(1) as f64
+    }
 }
 
 impl RunSummary {
@@ -94,7 +134,15 @@ impl RunSummary {
             self.removed,
             self.mean_neighbours,
             100.0 * self.max_compression
-        )
+        ) + &self.solves.map_or_else(String::new, |s| {
+            let (density, divergence) = s.mean_iterations();
+            format!(
+                ", DFSPH {density:.2} + {divergence:.2} iterations per step (constant-density + \
+                 divergence-free), density error reached {:.4} % mean, {:.4} % worst step",
+                100.0 * s.mean_density_error(),
+                100.0 * s.density_error_max
+            )
+        })
     }
 }
 
@@ -146,8 +194,14 @@ pub enum SimulationError {
 
 /// The remedy a blow-up message suggests: an adaptive run already has adaptive stepping, so it is
 /// told which of its limits to tighten.
-fn blow_up_hint(stepping: &crate::solver::TimeStepping) -> &'static str {
+fn blow_up_hint(
+    solver: &crate::solver::SolverKind,
+    stepping: &crate::solver::TimeStepping,
+) -> &'static str {
     use crate::solver::TimeStepping;
+    if !solver.is_wcsph() {
+        return "a smaller [solver] cfl or max_time_step";
+    }
     match stepping {
         TimeStepping::Fixed { .. } => "[time_stepping] method = \"adaptive\" or a smaller dt",
         TimeStepping::Adaptive { .. } => "a smaller [time_stepping] max_dt, cfl or force_factor",
@@ -194,16 +248,16 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     }
     let obstacle = setup::load_obstacle(scene, options.grid.as_deref())?;
     let collider = setup::collider(scene, obstacle.as_ref())?;
-    let domain = (scene.domain.min(), scene.domain.max());
-    let mut solver = Solver::new(
-        setup::fluid_parameters(scene),
-        scene.neighbour_search,
-        domain.0,
-        domain.1,
-    )
-    .map_err(SimulationError::Solver)?;
+    let mut solver = setup::solver(scene)?;
     let stepping = scene.time_stepping;
-    let speed_limit = scene.physics.equation_of_state.speed_of_sound();
+    let speed_limit = SpeedLimit {
+        speed: scene.physics.equation_of_state.speed_of_sound(),
+        what: if scene.solver.is_wcsph() {
+            "the speed of sound of the equation of state"
+        } else {
+            "10 × the free-fall speed √(2 g H) of the fluid column"
+        },
+    };
     let bed = setup::gauge_bed(scene, obstacle.as_ref())?;
     let mut gauges = GaugeRecorder::new(
         &scene.gauges,
@@ -282,8 +336,9 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     }
     clock.removed += first.removed as u64;
     if let Some(state) = restored {
-        let fits = state.is_some_and(|(accelerations, gauge_rows, load_rows)| {
+        let fits = state.is_some_and(|(accelerations, gauge_rows, load_rows, warm_start)| {
             solver.restore_accelerations(&accelerations)
+                && solver.restore_warm_start(&warm_start, &mut particles)
                 && gauges.restore(gauge_rows)
                 && loads.as_mut().is_none_or(|l| l.restore(load_rows))
         });
@@ -335,6 +390,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     let (mut steps, mut particle_steps) = (0u64, 0u64);
     let mut last = first;
     let mut max_compression = first.max_compression;
+    let mut solves = SolveTotals::default();
     while clock.frame < last_frame {
         let target = scene.frame_time(clock.frame + 1);
         loop {
@@ -347,7 +403,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             steps += 1;
             particle_steps += particles.len() as u64;
             max_compression = max_compression.max(last.max_compression);
-            if let Some(reason) = blow_up(&last, speed_limit) {
+            solves.add(&last);
+            if let Some((reason, hint)) = breakdown(&last, &speed_limit) {
                 write_histories(&gauges, &loads)?;
                 return Err(SimulationError::BlowUp {
                     frame: clock.frame + 1,
@@ -355,7 +412,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
                     step: clock.step,
                     written: clock.frame,
                     reason,
-                    hint: blow_up_hint(&stepping),
+                    hint: hint.unwrap_or_else(|| blow_up_hint(&scene.solver, &stepping)),
                 });
             }
             gauges.record(clock.time, &particles);
@@ -368,9 +425,15 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
-            "t = {:.3} s, {} particles",
+            "t = {:.3} s, {} particles{}",
             clock.time,
-            particles.len()
+            particles.len(),
+            last.solve.map_or_else(String::new, |s| format!(
+                ", {} + {} iterations, density error {:.4} %",
+                s.density_iterations,
+                s.divergence_iterations,
+                100.0 * s.density_error
+            ))
         ));
     }
     write_histories(&gauges, &loads)?;
@@ -385,6 +448,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         particle_steps,
         mean_neighbours: last.mean_neighbours(),
         max_compression,
+        solves: (solves.steps > 0).then_some(solves),
     };
     progress.finish(summary.line());
     Ok(summary)
@@ -403,19 +467,58 @@ pub fn land_on(dt: f64, remaining: f64) -> (f64, bool) {
     }
 }
 
+/// The speed beyond which a run has broken down, m/s, and what it is.
+pub struct SpeedLimit {
+    pub speed: f64,
+    /// E.g. "the speed of sound of the equation of state".
+    pub what: &'static str,
+}
+
 /// Why the state after a step is not a fluid any more, if it is not: a non-finite value, or a
-/// speed beyond the speed of sound `speed_limit` (m/s) of the equation of state.
+/// speed beyond the speed of sound `speed_limit` (m/s) of the equation of state (WCSPH).
 pub fn blow_up(stats: &StepStats, speed_limit: f64) -> Option<String> {
+    let limit = SpeedLimit {
+        speed: speed_limit,
+        what: "the speed of sound of the equation of state",
+    };
+    breakdown(stats, &limit).map(|(reason, _)| reason)
+}
+
+/// Why the state after a step is not a fluid any more, if it is not: a non-finite value, a speed
+/// beyond `limit`, or a DFSPH solve that did not converge; with the remedy when it is not the
+/// time step's (`None`: [`blow_up_hint`]'s).
+pub fn breakdown(stats: &StepStats, limit: &SpeedLimit) -> Option<(String, Option<&'static str>)> {
     if stats.non_finite > 0 {
-        return Some(format!(
-            "{} particles have a non-finite position or velocity",
-            stats.non_finite
+        return Some((
+            format!(
+                "{} particles have a non-finite position or velocity",
+                stats.non_finite
+            ),
+            None,
         ));
     }
-    if !stats.max_speed.is_finite() || stats.max_speed > speed_limit {
-        return Some(format!(
-            "speed {:.3e} m/s exceeds the speed of sound {:.3} m/s of the equation of state",
-            stats.max_speed, speed_limit
+    if !stats.max_speed.is_finite() || stats.max_speed > limit.speed {
+        return Some((
+            format!(
+                "speed {:.3e} m/s exceeds {} ({:.3} m/s)",
+                stats.max_speed, limit.what, limit.speed
+            ),
+            None,
+        ));
+    }
+    if let Some((solve, error)) = stats.solve.and_then(|s| s.unconverged) {
+        return Some((
+            format!(
+                "the {} solve stopped at solver.max_iterations with an error of {:.4} %, above \
+                 {}",
+                solve.name(),
+                100.0 * error,
+                solve.tolerance_key()
+            ),
+            Some(
+                "a larger [solver] max_iterations, a looser tolerance, or a smaller cfl or \
+                 max_time_step",
+            ),
         ));
     }
     None
@@ -446,6 +549,14 @@ fn save_checkpoint(
             buffer.extend_from_slice(&v.to_le_bytes());
         }
     }
+    // DFSPH's warm starts; WCSPH writes none (its checkpoints stay as they were).
+    let warm_start = solver.warm_start();
+    if !warm_start.is_empty() {
+        buffer.extend_from_slice(&(warm_start.len() as u64).to_le_bytes());
+        for v in &warm_start {
+            buffer.extend_from_slice(&v.to_le_bytes());
+        }
+    }
     CheckpointRef {
         scene_hash: scene.hash(),
         frame: clock.frame,
@@ -459,25 +570,21 @@ fn save_checkpoint(
     Ok(())
 }
 
-/// What [`save_checkpoint`] encoded: accelerations, gauge and load histories (`None` if the
-/// bytes are not three whole arrays; the caller refuses the checkpoint).
-fn decode_state(bytes: &[u8]) -> Option<(Vec<Vec3>, Vec<f64>, Vec<f64>)> {
+/// What [`save_checkpoint`] encoded: accelerations, gauge and load histories, DFSPH's warm starts
+/// (empty when absent) (`None` if the bytes are not three or four whole arrays; the caller
+/// refuses the checkpoint).
+type SolverState = (Vec<Vec3>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn decode_state(bytes: &[u8]) -> Option<SolverState> {
     let mut at = 0;
-    let mut array = || -> Option<Vec<f64>> {
-        let count = u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?) as usize;
-        at += 8;
-        let end = at.checked_add(count.checked_mul(8)?)?;
-        let values = bytes
-            .get(at..end)?
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default()))
-            .collect();
-        at = end;
-        Some(values)
+    let flat = read_array(bytes, &mut at)?;
+    let gauges = read_array(bytes, &mut at)?;
+    let loads = read_array(bytes, &mut at)?;
+    let warm_start = if at < bytes.len() {
+        read_array(bytes, &mut at)?
+    } else {
+        Vec::new()
     };
-    let flat = array()?;
-    let gauges = array()?;
-    let loads = array()?;
     if at != bytes.len() || flat.len() % 3 != 0 {
         return None;
     }
@@ -485,7 +592,21 @@ fn decode_state(bytes: &[u8]) -> Option<(Vec<Vec3>, Vec<f64>, Vec<f64>)> {
         .chunks_exact(3)
         .map(|c| Vec3::new(c[0], c[1], c[2]))
         .collect();
-    Some((accelerations, gauges, loads))
+    Some((accelerations, gauges, loads, warm_start))
+}
+
+/// One `u64` count and that many f64 values at `*at`, little-endian; moves `at` past them.
+fn read_array(bytes: &[u8], at: &mut usize) -> Option<Vec<f64>> {
+    let count = u64::from_le_bytes(bytes.get(*at..*at + 8)?.try_into().ok()?) as usize;
+    *at += 8;
+    let end = at.checked_add(count.checked_mul(8)?)?;
+    let values = bytes
+        .get(*at..end)?
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default()))
+        .collect();
+    *at = end;
+    Some(values)
 }
 
 #[cfg(test)]
@@ -495,13 +616,14 @@ mod tests {
 
     #[test]
     fn blow_up_hint_names_the_knobs_of_the_stepping_used() {
-        let fixed = blow_up_hint(&TimeStepping::Fixed { dt: 0.01 });
+        let wcsph = crate::solver::SolverKind::Wcsph;
+        let fixed = blow_up_hint(&wcsph, &TimeStepping::Fixed { dt: 0.01 });
         assert!(
             fixed.contains("\"adaptive\"") && fixed.contains("dt"),
             "{fixed}"
         );
         // An adaptive run is not told to use adaptive stepping, but which limits to tighten.
-        let adaptive = blow_up_hint(&TimeStepping::adaptive(0.05));
+        let adaptive = blow_up_hint(&wcsph, &TimeStepping::adaptive(0.05));
         assert!(!adaptive.contains("\"adaptive\""), "{adaptive}");
         for knob in ["max_dt", "cfl", "force_factor"] {
             assert!(adaptive.contains(knob), "{adaptive}");

@@ -16,7 +16,10 @@ use crate::distance_grid::{DistanceGrid, GridError, GridParams};
 use crate::geometry::Vec3;
 use crate::mesh::{load_model, ObjOptions};
 use crate::scene::{self, CollisionMethod, GradientCorrection, Scene};
-use crate::solver::{lattice_gradient_scale, DensityModel, FluidParameters};
+use crate::solver::{
+    lattice_gradient_scale, lattice_poly6_gradient_scale, DensityModel, FluidParameters, Solver,
+    SolverKind,
+};
 use crate::walls::bender2019::VolumeMapWalls;
 use rayon::prelude::*;
 use std::io::ErrorKind;
@@ -37,6 +40,10 @@ pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
         gravity: scene.gravity(),
         pressure_gradient_scale: match physics.gradient_correction {
             GradientCorrection::None => 1.0,
+            // DFSPH's pressure sums use the poly6 gradient (solver/bender2015.rs).
+            GradientCorrection::Lattice if !scene.solver.is_wcsph() => {
+                lattice_poly6_gradient_scale(scene.particle_spacing, physics.support_radius)
+            }
             GradientCorrection::Lattice | GradientCorrection::Kernel => {
                 lattice_gradient_scale(scene.particle_spacing, physics.support_radius)
             }
@@ -44,6 +51,23 @@ pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
         kernel_correction: physics.gradient_correction == GradientCorrection::Kernel,
         density_model: physics.density,
         density_diffusion: physics.density_diffusion,
+    }
+}
+
+/// The scene's solver: WCSPH, or DFSPH with the scene's settings.
+pub fn solver(scene: &Scene) -> Result<Solver, SimulationError> {
+    let solver = Solver::new(
+        fluid_parameters(scene),
+        scene.neighbour_search,
+        scene.domain.min(),
+        scene.domain.max(),
+    )
+    .map_err(SimulationError::Solver)?;
+    match scene.solver {
+        SolverKind::Wcsph => Ok(solver),
+        SolverKind::Dfsph(settings) => solver
+            .with_dfsph(settings, scene.particle_spacing)
+            .map_err(SimulationError::Solver),
     }
 }
 

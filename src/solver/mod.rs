@@ -30,13 +30,19 @@
 //! What it does not do: boundary particles, inflow, or adding particles between steps without
 //! calling [`Solver::initialise`] again.
 
+mod bender2015;
 mod muller2003;
 mod parameters;
 mod timestep;
 
+pub use bender2015::{Solve, SolveReport, MIN_FILL};
 pub use parameters::{
-    lattice_gradient_scale, particle_mass_for_spacing, DensityModel, FluidParameters,
-    SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL, DEFAULT_FORCE_FACTOR,
+    lattice_gradient_scale, lattice_poly6_gradient_scale, lattice_wall_volume_scale,
+    particle_mass_for_spacing, DensityModel, DfsphSettings, FluidParameters, SolverKind,
+    SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL,
+    DEFAULT_DENSITY_TOLERANCE, DEFAULT_DFSPH_CFL, DEFAULT_DIVERGENCE_TOLERANCE,
+    DEFAULT_FORCE_FACTOR, DEFAULT_MAX_ITERATIONS, DEFAULT_MAX_TIME_STEP, DEFAULT_MIN_TIME_STEP,
+    DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS,
 };
 
 use crate::cli::{Classify, ExitKind};
@@ -95,6 +101,8 @@ pub struct StepStats {
     pub kinetic_energy: f64,
     /// Particles the collider corrected.
     pub collisions: usize,
+    /// The DFSPH solves of the step (`None` for WCSPH).
+    pub solve: Option<SolveReport>,
 }
 
 impl StepStats {
@@ -129,6 +137,8 @@ pub struct Solver {
     /// The force of the fluid on each object of the model at the last force pass, N.
     loads: Vec<Vec3>,
     last: StepStats,
+    /// The DFSPH solver (`None`: WCSPH). Boxed: most of its size is buffers anyway.
+    dfsph: Option<Box<bender2015::Dfsph>>,
 }
 
 impl Solver {
@@ -160,7 +170,64 @@ impl Solver {
             density_rate: Vec::new(),
             loads: Vec::new(),
             last: StepStats::default(),
+            dfsph: None,
         })
+    }
+
+    /// The same solver advancing the fluid by DFSPH (`bender2015.rs`) with `settings`, on
+    /// particles laid at `particle_spacing` (m, the CFL step's length). The pressure-gradient
+    /// scale of the parameters applies to its pressure sums
+    /// ([`lattice_poly6_gradient_scale`] makes them exact on the lattice); the kernel
+    /// correction is not supported.
+    pub fn with_dfsph(
+        mut self,
+        settings: DfsphSettings,
+        particle_spacing: f64,
+    ) -> Result<Self, SolverError> {
+        if self.params.kernel_correction {
+            return Err(SolverError::Parameter {
+                field: "kernel_correction".into(),
+                expected: "off with DFSPH".into(),
+            });
+        }
+        let beta = lattice_wall_volume_scale(particle_spacing, self.params.support_radius);
+        self.dfsph = Some(Box::new(bender2015::Dfsph::new(
+            settings,
+            particle_spacing,
+            beta,
+        )?));
+        Ok(self)
+    }
+
+    /// The solver's kind, with its settings.
+    pub fn kind(&self) -> SolverKind {
+        match &self.dfsph {
+            Some(dfsph) => SolverKind::Dfsph(*dfsph.settings()),
+            None => SolverKind::Wcsph,
+        }
+    }
+
+    /// The state a resumed DFSPH run needs besides the particles and accelerations: the solves'
+    /// warm starts (empty for WCSPH).
+    pub fn warm_start(&self) -> Vec<f64> {
+        self.dfsph
+            .as_ref()
+            .map_or_else(Vec::new, |d| d.warm_start().collect())
+    }
+
+    /// Puts back [`warm_start`](Self::warm_start) after [`initialise`](Self::initialise);
+    /// false, changing nothing, if it does not fit the particles.
+    pub fn restore_warm_start(&mut self, values: &[f64], particles: &mut Particles) -> bool {
+        match &mut self.dfsph {
+            None => values.is_empty(),
+            Some(dfsph) => {
+                let fits = dfsph.restore_warm_start(values, particles.len());
+                if fits {
+                    dfsph.pressures(particles);
+                }
+                fits
+            }
+        }
     }
 
     pub fn parameters(&self) -> &FluidParameters {
@@ -228,6 +295,9 @@ impl Solver {
 
     /// The next time step, s, from the state of the last step (or of `initialise`).
     pub fn next_dt(&self, stepping: &TimeStepping) -> f64 {
+        if let Some(dfsph) = &self.dfsph {
+            return dfsph.time_step(self.last.max_speed, self.last.max_acceleration);
+        }
         timestep::time_step(
             stepping,
             &self.params,
@@ -248,6 +318,9 @@ impl Solver {
         dt: f64,
         collider: &dyn Collider,
     ) -> StepStats {
+        if self.dfsph.is_some() {
+            return self.step_dfsph(particles, dt, collider);
+        }
         let walls = collider.walls();
         if self.acceleration.len() != particles.len() {
             // Particles were added or removed by the caller: start from a consistent state.
@@ -269,20 +342,7 @@ impl Solver {
             // density diffusion blew up within 0.13 s that way).
             self.drift_density(particles, walls, dt);
         }
-        self.old_positions.clear();
-        self.old_positions.extend_from_slice(&particles.position);
-        particles
-            .position
-            .par_iter_mut()
-            .zip(particles.velocity.par_iter())
-            .for_each(|(x, v)| *x += v * dt);
-        let collision = collider.resolve(
-            &self.old_positions,
-            &mut particles.position,
-            &mut particles.velocity,
-            dt,
-        );
-        let (removed, non_finite) = self.remove_outside(particles);
+        let (collision, (removed, non_finite)) = self.drift(particles, dt, collider);
         if let Err(error) = self.update_forces(particles, walls) {
             panic!(
                 "{}: call Solver::initialise after adding particles",
@@ -297,13 +357,44 @@ impl Solver {
         self.last
     }
 
+    /// `x += v dt`, the collider, and the removal of particles outside the domain: what the
+    /// collider did, and (removed, of which non-finite).
+    fn drift(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+    ) -> (crate::collision::CollisionStats, (usize, usize)) {
+        self.old_positions.clear();
+        self.old_positions.extend_from_slice(&particles.position);
+        particles
+            .position
+            .par_iter_mut()
+            .zip(particles.velocity.par_iter())
+            .for_each(|(x, v)| *x += v * dt);
+        let collision = collider.resolve(
+            &self.old_positions,
+            &mut particles.position,
+            &mut particles.velocity,
+            dt,
+        );
+        (collision, self.remove_outside(particles))
+    }
+
     /// Neighbours, density, pressure, accelerations and the statistics.
     fn update(
         &mut self,
         particles: &mut Particles,
         walls: Option<&dyn WallModel>,
     ) -> Result<(), SolverError> {
-        self.update_forces(particles, walls)?;
+        match self.dfsph.take() {
+            Some(mut dfsph) => {
+                let result = self.end_of_step(particles, walls, &mut dfsph, None);
+                self.dfsph = Some(dfsph);
+                result?;
+            }
+            None => self.update_forces(particles, walls)?,
+        }
         self.measure(particles);
         Ok(())
     }
@@ -348,12 +439,7 @@ impl Solver {
         particles: &mut Particles,
         walls: Option<&dyn WallModel>,
     ) -> Result<(), SolverError> {
-        let lists = self.search.build(&particles.position)?;
-        self.last.neighbour_pairs = lists.pair_count();
-        if let Some(order) = self.search.order() {
-            particles.permute(order, &mut self.permute_scratch);
-        }
-        let lists = self.search.lists();
+        self.neighbours(particles, |_| {})?;
         let continuity = self.params.density_model == DensityModel::Continuity;
         if continuity {
             self.pressure_from_density(particles);
@@ -362,28 +448,9 @@ impl Solver {
                 None => self.walls.clear(),
             }
         } else {
-            muller2003::density_and_pressure(
-                &self.params,
-                &self.kernels,
-                lists,
-                &particles.position,
-                &mut particles.density,
-                &mut particles.pressure,
-            );
-            match walls {
-                Some(walls) => {
-                    walls.sample(&particles.position, &mut self.walls);
-                    crate::walls::add_density(
-                        &self.walls,
-                        self.params.rest_density,
-                        &self.params.equation_of_state,
-                        &mut particles.density,
-                        &mut particles.pressure,
-                    );
-                }
-                None => self.walls.clear(),
-            }
+            self.summation_density(particles, walls, 1.0);
         }
+        let lists = self.search.lists();
         self.acceleration.resize(particles.len(), Vec3::zeros());
         self.quotients
             .update(&particles.density, &particles.pressure);
@@ -440,6 +507,54 @@ impl Solver {
             None => self.loads.clear(),
         }
         Ok(())
+    }
+
+    /// The neighbour lists of the particles' positions; with cell indexing the particles are
+    /// permuted into cell order, and `also` is given the order (for the caller's per-particle
+    /// state).
+    fn neighbours(
+        &mut self,
+        particles: &mut Particles,
+        mut also: impl FnMut(&[u32]),
+    ) -> Result<(), SolverError> {
+        let lists = self.search.build(&particles.position)?;
+        self.last.neighbour_pairs = lists.pair_count();
+        if let Some(order) = self.search.order() {
+            particles.permute(order, &mut self.permute_scratch);
+            also(order);
+        }
+        Ok(())
+    }
+
+    /// Eq 4 with the walls' share (their samples taken here; their volume times
+    /// `wall_volume_scale`) and the equation of state.
+    fn summation_density(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+        wall_volume_scale: f64,
+    ) {
+        muller2003::density_and_pressure(
+            &self.params,
+            &self.kernels,
+            self.search.lists(),
+            &particles.position,
+            &mut particles.density,
+            &mut particles.pressure,
+        );
+        match walls {
+            Some(walls) => {
+                walls.sample(&particles.position, &mut self.walls);
+                crate::walls::add_density(
+                    &self.walls,
+                    (self.params.rest_density, wall_volume_scale),
+                    &self.params.equation_of_state,
+                    &mut particles.density,
+                    &mut particles.pressure,
+                );
+            }
+            None => self.walls.clear(),
+        }
     }
 
     /// The equation of state on every particle's density.

@@ -131,6 +131,78 @@ pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64, support_radius
 /// hydrostatic column settles at `dp/dz = ρ g / M`, 4.6 % steep at `h = 2 s`. NaN unless both
 /// lengths are positive and finite.
 pub fn lattice_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
+    lattice_moment_scale(spacing, support_radius, |kernels, r_sq| {
+        kernels.spiky_gradient_factor(r_sq.sqrt())
+    })
+}
+
+/// [`lattice_gradient_scale`] for the poly6 gradient, the one the DFSPH solver uses (its
+/// density is the poly6 sum, and the solves predict its change with the same kernel): 1 / M
+/// with `M = 1.0545` at `h = 2 s` (the integral makes it 1; scale 0.9483).
+pub fn lattice_poly6_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
+    lattice_moment_scale(spacing, support_radius, |kernels, r_sq| {
+        // ∇W = factor · r⃗: the x component of the gradient for r⃗ = x̂ at the squared distance.
+        kernels.poly6_gradient(&Vec3::x(), r_sq).x
+    })
+}
+
+/// The factor on the walls' volume `Λ` that gives a lattice layer half a spacing from a flat
+/// wall exactly the rest density under the summation density with the walls' share,
+/// `Σ_j m W_ij + β ρ0 Λ_i` (DFSPH's): `β = D / Λ(s/2)`, `D = 1 − Σ_{k ≥ 0} W / Σ W` the
+/// fluid sum's deficit there (the lattice's sites on the fluid side, over the whole lattice's)
+/// and `Λ(d) = (π c / 4) ∫_d^h (h² − z²)⁴ dz` the poly6 kernel's integral over the solid
+/// beyond a plane at `d` (`c = 315 / (64 π h⁹)`). At `h = 2 s`, `β = 0.8896`: the discrete sum
+/// misses 19.1 % of the kernel there and the continuous volume adds 21.5 %, so unscaled that
+/// layer starts 2.4 % over ρ0, which an incompressible solver cannot remove by moving it (its
+/// density hardly changes with its distance from the wall: the fluid it leaves behind is what
+/// the wall adds) and answers with a burst of pressure. With `β` the layers at edges and
+/// corners start 0.8 % and 2 % under ρ0 (measured in Python on the lattice), which the solve
+/// does not act on. NaN unless both lengths are positive and finite.
+pub fn lattice_wall_volume_scale(spacing: f64, support_radius: f64) -> f64 {
+    let (s, h) = (spacing, support_radius);
+    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+        return f64::NAN;
+    }
+    let kernels = crate::kernels::Kernels::new(h);
+    let reach = (h / s).floor() as i64;
+    let (mut full, mut fluid) = (0.0, 0.0);
+    for k in -reach..=reach {
+        for j in -reach..=reach {
+            for i in -reach..=reach {
+                let r_sq = (i * i + j * j + k * k) as f64 * s * s;
+                if r_sq < kernels.support_radius_sq {
+                    let w = kernels.poly6(r_sq);
+                    full += w;
+                    if k >= 0 {
+                        fluid += w;
+                    }
+                }
+            }
+        }
+    }
+    let deficit = 1.0 - fluid / full;
+    // Simpson's rule on [s/2, h]: the integrand is a polynomial of degree 8, so 1 000
+    // intervals are exact to round-off.
+    let (a, n) = (0.5 * s, 1000);
+    let step = (h - a) / n as f64;
+    let f = |z: f64| (h * h - z * z).powi(4);
+    let mut integral = f(a) + f(h);
+    for q in 1..n {
+        integral += f(a + q as f64 * step) * if q % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    integral *= step / 3.0;
+    let c = 315.0 / (64.0 * std::f64::consts::PI * h.powi(9));
+    let volume = std::f64::consts::PI * c / 4.0 * integral;
+    deficit / volume
+}
+
+/// `1 / M`, `M = (m / ρ0) Σ_j (−f(r_j²)) z_j²` over the lattice, `f` the gradient's factor
+/// (`∇W = f r⃗`).
+fn lattice_moment_scale(
+    spacing: f64,
+    support_radius: f64,
+    factor: impl Fn(&crate::kernels::Kernels, f64) -> f64,
+) -> f64 {
     let (s, h) = (spacing, support_radius);
     if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
         return f64::NAN;
@@ -147,9 +219,8 @@ pub fn lattice_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
                 if r_sq < kernels.support_radius_sq {
                     density_sum += kernels.poly6(r_sq);
                     if r_sq > 0.0 {
-                        let r = r_sq.sqrt();
                         let z = k as f64 * s;
-                        moment -= kernels.spiky_gradient_factor(r) * z * z;
+                        moment -= factor(&kernels, r_sq) * z * z;
                     }
                 }
             }
@@ -300,5 +371,135 @@ impl TimeStepping {
                 check("max_dt", max_dt)
             }
         }
+    }
+}
+
+/// Default [`DfsphSettings::density_tolerance`]: SPlisHSPlasH's (0.01 % of ρ0).
+pub const DEFAULT_DENSITY_TOLERANCE: f64 = 1e-4;
+/// Default [`DfsphSettings::divergence_tolerance`]: SPlisHSPlasH's (0.1 % of ρ0 per step).
+pub const DEFAULT_DIVERGENCE_TOLERANCE: f64 = 1e-3;
+/// Default [`DfsphSettings::max_iterations`]: SPlisHSPlasH's.
+pub const DEFAULT_MAX_ITERATIONS: u32 = 100;
+/// Default [`DfsphSettings::cfl`]: a particle moves at most 0.4 spacings per step
+/// (SPlisHSPlasH's rule `dt = λ 0.4 (2 r) / v_max` with its DamBreakModel's λ = 1, `2 r` the
+/// spacing).
+pub const DEFAULT_DFSPH_CFL: f64 = 0.4;
+/// Default [`DfsphSettings::max_time_step`], s: SPlisHSPlasH's `cflMaxTimeStepSize`.
+pub const DEFAULT_MAX_TIME_STEP: f64 = 0.005;
+/// Default [`DfsphSettings::min_time_step`], s: SPlisHSPlasH's `cflMinTimeStepSize`.
+pub const DEFAULT_MIN_TIME_STEP: f64 = 1e-4;
+/// The fewest iterations of the constant-density solve (SPlisHSPlasH's `minIterations`): the
+/// first only applies the warm start's correction.
+pub const DENSITY_MIN_ITERATIONS: u32 = 2;
+/// The fewest iterations of the divergence-free solve (SPlisHSPlasH's `minIterationsV`).
+pub const DIVERGENCE_MIN_ITERATIONS: u32 = 1;
+
+/// Which solver advances the fluid.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Weakly compressible SPH, the paper's (METHOD.md sections 1-2): an equation of state and
+    /// the time stepping of [`TimeStepping`].
+    #[default]
+    Wcsph,
+    /// Divergence-free SPH (Bender & Koschier 2015, 2017; `bender2015.rs`).
+    Dfsph(DfsphSettings),
+}
+
+impl SolverKind {
+    pub fn is_wcsph(&self) -> bool {
+        *self == SolverKind::Wcsph
+    }
+
+    /// The scene's name of the kind.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SolverKind::Wcsph => "wcsph",
+            SolverKind::Dfsph(_) => "dfsph",
+        }
+    }
+}
+
+/// The DFSPH solver's tolerances, iteration limit and time stepping.
+#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DfsphSettings {
+    /// The constant-density solve stops when the mean predicted compression
+    /// `⟨max(ρ* − ρ0, 0)⟩ / ρ0` is at most this (dimensionless, 1e-4 = 0.01 %).
+    pub density_tolerance: f64,
+    /// The divergence-free solve stops when the mean compression rate over a step
+    /// `⟨max(Dρ/Dt, 0)⟩ dt / ρ0` is at most this (dimensionless).
+    pub divergence_tolerance: f64,
+    /// Iterations either solve may take; a solve that has not reached its tolerance by then
+    /// stops the run with an error naming this key.
+    pub max_iterations: u32,
+    /// λ of the step `dt = λ s / v_max` (s the particle spacing, m; v_max the fastest
+    /// particle's speed plus what its non-pressure acceleration adds over `max_time_step`).
+    pub cfl: f64,
+    /// The step's floor, s.
+    pub min_time_step: f64,
+    /// The step's ceiling, s.
+    pub max_time_step: f64,
+}
+
+impl Default for DfsphSettings {
+    fn default() -> Self {
+        DfsphSettings {
+            density_tolerance: DEFAULT_DENSITY_TOLERANCE,
+            divergence_tolerance: DEFAULT_DIVERGENCE_TOLERANCE,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            cfl: DEFAULT_DFSPH_CFL,
+            min_time_step: DEFAULT_MIN_TIME_STEP,
+            max_time_step: DEFAULT_MAX_TIME_STEP,
+        }
+    }
+}
+
+impl DfsphSettings {
+    /// `Err((field, expected))` for the first setting out of range.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let fraction = |field: &str, value: f64| {
+            if value > 0.0 && value <= 0.1 {
+                Ok(())
+            } else {
+                Err((
+                    field.to_string(),
+                    format!("a fraction of the rest density in (0, 0.1], got {value}"),
+                ))
+            }
+        };
+        fraction("density_tolerance", self.density_tolerance)?;
+        fraction("divergence_tolerance", self.divergence_tolerance)?;
+        if self.max_iterations < DENSITY_MIN_ITERATIONS {
+            return Err((
+                "max_iterations".into(),
+                format!(
+                    "at least {DENSITY_MIN_ITERATIONS} (the constant-density solve's minimum), got {}",
+                    self.max_iterations
+                ),
+            ));
+        }
+        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
+            return Err((
+                "cfl".into(),
+                format!("a number in (0, 1], got {}", self.cfl),
+            ));
+        }
+        if !(self.min_time_step > 0.0 && self.min_time_step.is_finite()) {
+            return Err((
+                "min_time_step".into(),
+                format!("a positive number of s, got {}", self.min_time_step),
+            ));
+        }
+        if !(self.max_time_step >= self.min_time_step && self.max_time_step.is_finite()) {
+            return Err((
+                "max_time_step".into(),
+                format!(
+                    "a number of s at least min_time_step ({} s), got {}",
+                    self.min_time_step, self.max_time_step
+                ),
+            ));
+        }
+        Ok(())
     }
 }

@@ -220,3 +220,79 @@ pub fn boxes(parts: &[floodsph::mesh::TriMesh]) -> floodsph::mesh::LoadedMesh {
     let (mesh, _) = floodsph::mesh::TriMesh::from_triangles(&vertices, &triangles).unwrap();
     floodsph::mesh::LoadedMesh::from_mesh(mesh, "boxes")
 }
+
+/// Per-layer sums `(Σ z, Σ p, count)` of a column at rest in a square tank `width` m across
+/// (layers of thickness `s` m, `layers + 1` of them): the interior, and the particles within `h`
+/// of a side wall, over `frames`.
+pub type LayerSums = Vec<(f64, f64, usize)>;
+
+pub fn column_layers(
+    frames: &[&floodsph::frames::FrameData],
+    (s, h, width): (f64, f64, f64),
+    layers: usize,
+) -> (LayerSums, LayerSums) {
+    let mut interior = vec![(0.0, 0.0, 0usize); layers + 1];
+    let mut wall = vec![(0.0, 0.0, 0usize); layers + 1];
+    for frame in frames {
+        let pressure = frame.pressure.as_ref().unwrap();
+        for (p, &pr) in frame.position.iter().zip(pressure) {
+            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+            let k = ((z / s).floor() as usize).min(layers);
+            let near_wall = x < h || x > width - h || y < h || y > width - h;
+            let sums = if near_wall {
+                &mut wall[k]
+            } else {
+                &mut interior[k]
+            };
+            sums.0 += z;
+            sums.1 += pr as f64;
+            sums.2 += 1;
+        }
+    }
+    (interior, wall)
+}
+
+/// The largest `|p − ρ g (H − z)| / (ρ g H)` of the interior and of the wall layers, every
+/// layer but the top two (the free surface), against
+/// tests/data/reference/hydrostatic_tank_pressure.csv; prints each layer.
+pub fn worst_layer_errors(
+    (interior, wall): (&LayerSums, &LayerSums),
+    surface: f64,
+    rho_g_h: f64,
+) -> (f64, f64) {
+    let reference: Vec<(f64, f64)> = reference_rows("hydrostatic_tank_pressure.csv")
+        .into_iter()
+        .map(|f| (f[0], f[2]))
+        .collect();
+    let interpolate = |x: f64| {
+        let w = reference
+            .windows(2)
+            .find(|w| x >= w[0].0 && x <= w[1].0)
+            .unwrap_or_else(|| panic!("{x} outside the reference"));
+        w[0].1 + (x - w[0].0) / (w[1].0 - w[0].0) * (w[1].1 - w[0].1)
+    };
+    let layers = interior.len() - 1;
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..layers.saturating_sub(1) {
+        for (which, sums) in [(0, &interior[k]), (1, &wall[k])] {
+            if sums.2 == 0 {
+                continue;
+            }
+            let z = sums.0 / sums.2 as f64;
+            let mean = sums.1 / sums.2 as f64;
+            let expected = rho_g_h * interpolate(z / surface);
+            let error = (mean - expected) / rho_g_h;
+            eprintln!(
+                "layer {k:2} {} z {z:.4}: p {mean:7.1} Pa, ρ g (H − z) {expected:7.1} Pa, {:+.2} % of ρ g H",
+                if which == 0 { "interior" } else { "walls   " },
+                100.0 * error
+            );
+            if which == 0 {
+                worst.0 = worst.0.max(error.abs());
+            } else {
+                worst.1 = worst.1.max(error.abs());
+            }
+        }
+    }
+    worst
+}

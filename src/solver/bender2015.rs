@@ -1,0 +1,670 @@
+//! Divergence-free SPH (Bender & Koschier 2015, "Divergence-free smoothed particle
+//! hydrodynamics", SCA; 2017, "Divergence-free SPH for incompressible and viscous fluids",
+//! TVCG): an incompressible solver that keeps the density at the rest density and the velocity
+//! field free of divergence by two pressure solves per step, and steps with the flow speed
+//! instead of the speed of sound.
+//!
+//! One [`Solver::step`] of size `dt` (the paper's Algorithm 1, rotated so that a step ends with
+//! the state the next one and the time-step choice need, as the WCSPH step does):
+//! 1. `v* = v + dt a_np` with the non-pressure accelerations of the end of the last step;
+//! 2. the constant-density solve (Algorithm 3) on the lists, densities and factors of the end
+//!    of the last step, warm-started with the last step's pressures;
+//! 3. `x += dt v`; the collider (the volume-map walls' leak guard, or the paper's distance and
+//!    intersection methods) corrects positions and velocities; particles leaving the domain are
+//!    removed;
+//! 4. neighbours (permuted into cell order), the density `ρ_i = Σ_j m W_ij + ρ0 Λ_i` (the
+//!    walls' share, Bender et al. 2019), the factors `α_i`;
+//! 5. the divergence-free solve (Algorithm 2), warm-started with half the last step's;
+//! 6. the non-pressure accelerations `a_np` for the next step: gravity, the explicit viscosity
+//!    Laplacian and artificial viscosity and surface tension of `muller2003` (with zero
+//!    pressure), the volume-map walls' friction (`walls`, with zero pressure and no
+//!    hydrostatic extrapolation into the wall: the walls' pressure is the solves').
+//!
+//! Equations (`m` the particle mass, `∇W_ij` the poly6 gradient: the density is the poly6 sum,
+//! so the solves predict its change with its own derivative; `G_i = ∇Λ_i` the walls' volume
+//! gradient; `s` the pressure-gradient scale, [`super::lattice_poly6_gradient_scale`]):
+//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·G_i` (walls at rest);
+//! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
+//!   `a_i = −s Σ_j m (κ_i + κ_j) ∇W_ij − κ_i ρ0 G_i`: the transpose of the density's gradient
+//!   (the consistent projection, SPlisHSPlasH's form). Measured on the hydrostatic column: the
+//!   pressure-mirrored wall term of `walls::bender2019` (`2 κ_i ρ_i G_i`, with the density rate
+//!   unchanged) makes the Jacobi iteration diverge (the mean error stalls at 0.4-1.4 % within
+//!   three steps), the consistent one converges in 2-20 iterations;
+//! - the walls' volume and gradient times `β` ([`super::lattice_wall_volume_scale`], 0.8896 at
+//!   `h = 2 s`), so that the initial lattice starts at ρ0 next to a wall (unscaled, that layer
+//!   starts 2.4 % over, and the first step's solve threw the bundled box dam break up at 4 m/s
+//!   within 0.04 s);
+//! - the factor: the change of `Dρ_i/Dt` that `κ_i` alone makes is `−dt κ_i d_i`, with
+//!   `d_i = (s S_i + ρ0 G_i)·(S_i + ρ0 G_i) + s Σ_j |m ∇W_ij|²`, `S_i = Σ_j m ∇W_ij`; the
+//!   solves use `1 / d_i` (0 where `d_i` is not positive: a particle without neighbours);
+//! - constant-density solve: residual `r_i = max(ρ_i + dt Dρ_i/Dt − ρ0, 0)`, increment
+//!   `κ_i += r_i / (dt² d_i)`, until the mean `⟨r_i⟩ / ρ0` is at most `density_tolerance`;
+//! - divergence-free solve: `r_i = max(Dρ_i/Dt, 0)` (0 for a particle whose neighbourhood is
+//!   less than [`MIN_FILL`] full: free-surface particles, which SPlisHSPlasH leaves out the
+//!   same way), increment `κ_i += r_i / (dt d_i)`, until `⟨r_i⟩ dt / ρ0` is at most
+//!   `divergence_tolerance`.
+//!
+//! Each iteration is a Jacobi step over all particles (every particle's increment from the
+//! same residuals, then every velocity from the same increments): indexed parallel maps that
+//! sum each particle's neighbours in ascending order, and means over fixed chunks summed in
+//! chunk order, so the state is byte-identical whatever the thread count. The pressure written
+//! to the frames is `(κ_i + κ^v_i) ρ_i²`, both solves' pressures of the step.
+//!
+//! Time step: `dt = cfl · s_p / v_max` clamped to `[min_time_step, max_time_step]`, `s_p` the
+//! particle spacing and `v_max = max |v| + max |a_np| · max_time_step` (what the non-pressure
+//! forces can add within a step: a column at rest still has gravity).
+//!
+//! Loads: the walls' pressure impulses of both solves over the step, `m K_i ρ0 G_i / dt`
+//! per sample (`K_i` the solve's total `κ_i`), plus the walls' friction.
+//!
+//! Status (issue 11, first increment), measured: the solves converge (the small dam break of
+//! tests/data: 2.00 + 1.01 iterations per step) and the run is byte-identical at 1 and 2
+//! threads and through `--resume`, but the coupling to the volume-map walls does not hold the
+//! fluid off the walls: a wall layer's density `Σ_j m W_ij + β ρ0 Λ_i` *falls* as it nears a
+//! flat wall (at half a spacing, `∂/∂d` of the fluid sum is +0.527 / s and of `β Λ` −0.423 / s,
+//! computed on the lattice), so the constraint does not repel it, and the 0.4 m hydrostatic
+//! column boils (speeds of 2-3 m/s, particles at the floor held only by the leak guard). The
+//! bundled box dam break blows up at its wall impact (t = 0.29 s) with the distance method too
+//! (positions corrected after the solve). The planned fix is SPlisHSPlasH's: the wall's share
+//! in the solves as one pseudo-particle at the nearest surface point (volume `Λ / W(d)`), whose
+//! gradient grows towards the wall; see the issue's plan.
+//!
+//! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
+//! is used), the kernel gradient correction (refused by the scene), the continuity density,
+//! boundary particles, moving walls.
+
+use super::parameters::{
+    DfsphSettings, FluidParameters, DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS,
+};
+use super::{kick, muller2003, Solver, SolverError, StepStats};
+use crate::collision::Collider;
+use crate::geometry::Vec3;
+use crate::kernels::Kernels;
+use crate::neighbours::{NeighbourLists, CHUNK};
+use crate::particles::Particles;
+use crate::walls::{WallModel, WallSamples};
+use rayon::prelude::*;
+
+/// Lattice sites within `h = 2 s` of a site, itself included (r² < 4 s²: 1 + 6 + 12 + 8).
+const LATTICE_SITES: f64 = 27.0;
+
+/// The divergence-free solve leaves out particles whose neighbourhood is less full than this:
+/// `(n_i + 1) / 27 + Λ_i`, `n_i` the fluid neighbours and `Λ_i` the walls' volume (a particle on
+/// the floor counts its wall). SPlisHSPlasH's rule is fewer than 20 neighbours of its 27 at the
+/// same support: 20 / 27 = 0.74.
+pub const MIN_FILL: f64 = 0.75;
+
+/// Which of the two pressure solves.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Solve {
+    /// The constant-density solve (the density error).
+    Density,
+    /// The divergence-free solve (the density's rate of change).
+    Divergence,
+}
+
+impl Solve {
+    /// The solve's name in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solve::Density => "constant-density",
+            Solve::Divergence => "divergence-free",
+        }
+    }
+
+    /// The scene key of its tolerance.
+    pub fn tolerance_key(self) -> &'static str {
+        match self {
+            Solve::Density => "solver.density_tolerance",
+            Solve::Divergence => "solver.divergence_tolerance",
+        }
+    }
+}
+
+/// What the two solves of one step did.
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct SolveReport {
+    pub density_iterations: u32,
+    pub divergence_iterations: u32,
+    /// The mean predicted compression the constant-density solve reached, `⟨r⟩ / ρ0`.
+    pub density_error: f64,
+    /// The divergence-free solve's `⟨r⟩ dt / ρ0`.
+    pub divergence_error: f64,
+    /// The solve that stopped at `max_iterations` above its tolerance, with the error reached.
+    pub unconverged: Option<(Solve, f64)>,
+}
+
+/// The DFSPH solver's settings and per-particle buffers (reused across steps), in the
+/// particles' memory order.
+#[derive(Debug)]
+pub(crate) struct Dfsph {
+    settings: DfsphSettings,
+    /// The particle spacing `s_p`, m, of the CFL step.
+    spacing: f64,
+    /// β of [`super::lattice_wall_volume_scale`] on the walls' volume and its gradient.
+    wall_volume_scale: f64,
+    /// `1 / d_i`, m⁸/kg².
+    factor: Vec<f64>,
+    /// The constant-density solve's `κ_i = p_i / ρ_i²` of the last step (the warm start),
+    /// m⁵/(kg s²).
+    kappa: Vec<f64>,
+    /// The divergence-free solve's `κ^v_i`, the same units.
+    kappa_divergence: Vec<f64>,
+    /// Scratch: one iteration's increments of `κ`.
+    increment: Vec<f64>,
+    /// Scratch: the residuals `r_i`.
+    residual: Vec<f64>,
+    /// `G_i`, 1/m, 0 away from the walls.
+    wall_gradient: Vec<Vec3>,
+    /// `Λ_i`, 0 away from the walls.
+    wall_volume: Vec<f64>,
+    /// Zeros: the pressure of the non-pressure pass.
+    zero_pressure: Vec<f64>,
+    chunk_sums: Vec<f64>,
+    /// The walls' non-pressure forces on the model's objects, N, from the last `a_np`.
+    non_pressure_loads: Vec<Vec3>,
+    /// Scratch of [`permute`](Self::permute).
+    gather: Vec<f64>,
+}
+
+/// What the passes read of the fluid (fixed during a solve).
+struct Fluid<'a> {
+    kernels: &'a Kernels,
+    mass: f64,
+    rest_density: f64,
+    gradient_scale: f64,
+    lists: &'a NeighbourLists,
+    positions: &'a [Vec3],
+    density: &'a [f64],
+    wall_gradient: &'a [Vec3],
+    wall_volume: &'a [f64],
+}
+
+impl<'a> Fluid<'a> {
+    fn new(
+        (kernels, params, lists): (&'a Kernels, &FluidParameters, &'a NeighbourLists),
+        (positions, density): (&'a [Vec3], &'a [f64]),
+        (wall_gradient, wall_volume): (&'a [Vec3], &'a [f64]),
+    ) -> Self {
+        Fluid {
+            kernels,
+            mass: params.particle_mass,
+            rest_density: params.rest_density,
+            gradient_scale: params.pressure_gradient_scale,
+            lists,
+            positions,
+            density,
+            wall_gradient,
+            wall_volume,
+        }
+    }
+}
+
+impl Dfsph {
+    pub fn new(
+        settings: DfsphSettings,
+        spacing: f64,
+        wall_volume_scale: f64,
+    ) -> Result<Self, SolverError> {
+        settings
+            .validate()
+            .map_err(|(field, expected)| SolverError::Parameter {
+                field: format!("solver.{field}"),
+                expected,
+            })?;
+        if !(spacing > 0.0 && spacing.is_finite()) {
+            return Err(SolverError::Parameter {
+                field: "particle_spacing".into(),
+                expected: format!("a positive number of m, got {spacing}"),
+            });
+        }
+        Ok(Dfsph {
+            settings,
+            spacing,
+            wall_volume_scale,
+            factor: Vec::new(),
+            kappa: Vec::new(),
+            kappa_divergence: Vec::new(),
+            increment: Vec::new(),
+            residual: Vec::new(),
+            wall_gradient: Vec::new(),
+            wall_volume: Vec::new(),
+            zero_pressure: Vec::new(),
+            chunk_sums: Vec::new(),
+            non_pressure_loads: Vec::new(),
+            gather: Vec::new(),
+        })
+    }
+
+    pub fn settings(&self) -> &DfsphSettings {
+        &self.settings
+    }
+
+    /// The step, s, for the state's fastest particle (m/s) and largest non-pressure
+    /// acceleration (m/s²): see the module doc.
+    pub fn time_step(&self, max_speed: f64, max_acceleration: f64) -> f64 {
+        let s = &self.settings;
+        let v_max = max_speed + max_acceleration * s.max_time_step;
+        let dt = if v_max > 0.0 {
+            s.cfl * self.spacing / v_max
+        } else {
+            s.max_time_step
+        };
+        dt.clamp(s.min_time_step, s.max_time_step)
+    }
+
+    /// The warm starts `κ` then `κ^v`, one value per particle each (the checkpoint's).
+    pub fn warm_start(&self) -> impl Iterator<Item = f64> + '_ {
+        self.kappa.iter().chain(&self.kappa_divergence).copied()
+    }
+
+    /// Puts back [`warm_start`](Self::warm_start)'s values; false if they do not fit `n`
+    /// particles.
+    pub fn restore_warm_start(&mut self, values: &[f64], n: usize) -> bool {
+        if values.len() != 2 * n {
+            return false;
+        }
+        self.kappa.clear();
+        self.kappa.extend_from_slice(&values[..n]);
+        self.kappa_divergence.clear();
+        self.kappa_divergence.extend_from_slice(&values[n..]);
+        true
+    }
+
+    /// The warm starts follow the particles into cell order.
+    fn permute(&mut self, order: &[u32]) {
+        for values in [&mut self.kappa, &mut self.kappa_divergence] {
+            if values.len() == order.len() {
+                self.gather.clear();
+                self.gather
+                    .extend(order.iter().map(|&i| values[i as usize]));
+                std::mem::swap(values, &mut self.gather);
+            }
+        }
+    }
+
+    /// The warm starts of the particles kept (`keep` per particle).
+    fn retain(&mut self, keep: &[bool]) {
+        for values in [&mut self.kappa, &mut self.kappa_divergence] {
+            if values.len() == keep.len() {
+                let mut k = keep.iter();
+                values.retain(|_| *k.next().unwrap_or(&true));
+            }
+        }
+    }
+
+    /// Sizes the per-particle buffers to `n` particles (new particles start without pressure)
+    /// and spreads the wall samples over them.
+    fn prepare(&mut self, n: usize, walls: &WallSamples) {
+        self.kappa.resize(n, 0.0);
+        self.kappa_divergence.resize(n, 0.0);
+        self.increment.resize(n, 0.0);
+        self.residual.resize(n, 0.0);
+        self.zero_pressure.clear();
+        self.zero_pressure.resize(n, 0.0);
+        self.wall_gradient.clear();
+        self.wall_gradient.resize(n, Vec3::zeros());
+        self.wall_volume.clear();
+        self.wall_volume.resize(n, 0.0);
+        let beta = self.wall_volume_scale;
+        for (&i, fields) in walls.particle.iter().zip(&walls.fields) {
+            self.wall_gradient[i as usize] = fields.gradient * beta;
+            self.wall_volume[i as usize] = fields.volume * beta;
+        }
+    }
+
+    /// `1 / d_i` of every particle (module doc).
+    fn factors(&mut self, fluid: &Fluid) {
+        let (m, s, rho0) = (fluid.mass, fluid.gradient_scale, fluid.rest_density);
+        // Below this `d_i` a particle has (nearly) no neighbours: an interior particle's is
+        // about 30 (m |∇W|)² with m |∇W| of order ρ0 / h.
+        let floor = 1e-6 * (rho0 / fluid.kernels.support_radius).powi(2);
+        let row = |i: usize| {
+            let x_i = fluid.positions[i];
+            let mut sum = Vec3::zeros();
+            let mut squares = 0.0;
+            for &j in fluid.lists.neighbours(i) {
+                let x_ij = x_i - fluid.positions[j as usize];
+                let g = gradient(fluid.kernels, &x_ij) * m;
+                sum += g;
+                squares += g.norm_squared();
+            }
+            let wall = fluid.wall_gradient[i];
+            let d = (sum * s + wall * rho0).dot(&(sum + wall * rho0)) + s * squares;
+            if d > floor {
+                1.0 / d
+            } else {
+                0.0
+            }
+        };
+        self.factor.resize(fluid.positions.len(), 0.0);
+        self.factor
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, f)| *f = row(i));
+    }
+
+    /// Runs one solve (module doc) on `velocities`; adds the walls' pressure forces on the
+    /// model to `loads` (N per object). Returns the iterations and the error reached, and
+    /// whether it reached its tolerance.
+    fn solve(
+        &mut self,
+        solve: Solve,
+        fluid: &Fluid,
+        dt: f64,
+        velocities: &mut [Vec3],
+        (walls, loads): (&WallSamples, &mut [Vec3]),
+    ) -> (u32, f64, bool) {
+        let (tolerance, min_iterations, warm) = match solve {
+            Solve::Density => (self.settings.density_tolerance, DENSITY_MIN_ITERATIONS, 1.0),
+            // Half the last step's (SPlisHSPlasH's): the divergence left at a step's end is
+            // mostly new, the full warm start overshoots it.
+            Solve::Divergence => (
+                self.settings.divergence_tolerance,
+                DIVERGENCE_MIN_ITERATIONS,
+                0.5,
+            ),
+        };
+        let mut total = std::mem::take(match solve {
+            Solve::Density => &mut self.kappa,
+            Solve::Divergence => &mut self.kappa_divergence,
+        });
+        total.par_iter_mut().for_each(|k| *k *= warm);
+        apply_pressure(fluid, &total, dt, velocities);
+        let mut error = self.residuals(solve, fluid, velocities, dt);
+        let mut iterations = 0;
+        // κ per unit residual: r / (dt² d) or r / (dt d).
+        let per_residual = match solve {
+            Solve::Density => 1.0 / (dt * dt),
+            Solve::Divergence => 1.0 / dt,
+        };
+        let converged = loop {
+            if iterations >= min_iterations && error <= tolerance {
+                break true;
+            }
+            if iterations >= self.settings.max_iterations {
+                break false;
+            }
+            self.increment
+                .par_iter_mut()
+                .zip(self.residual.par_iter().zip(self.factor.par_iter()))
+                .for_each(|(k, (r, f))| *k = r * f * per_residual);
+            total
+                .par_iter_mut()
+                .zip(self.increment.par_iter())
+                .for_each(|(t, k)| *t += k);
+            apply_pressure(fluid, &self.increment, dt, velocities);
+            error = self.residuals(solve, fluid, velocities, dt);
+            iterations += 1;
+        };
+        // The walls' share of the solve's velocity change, as forces on the model over the step.
+        let m = fluid.mass;
+        for (&i, &object) in walls.particle.iter().zip(&walls.object) {
+            let i = i as usize;
+            loads[object as usize] += fluid.wall_gradient[i] * (m * total[i] * fluid.rest_density);
+        }
+        match solve {
+            Solve::Density => self.kappa = total,
+            Solve::Divergence => self.kappa_divergence = total,
+        }
+        (iterations, error, converged)
+    }
+
+    /// The residuals into `self.residual`; returns the solve's error (module doc).
+    fn residuals(&mut self, solve: Solve, fluid: &Fluid, velocities: &[Vec3], dt: f64) -> f64 {
+        let rho0 = fluid.rest_density;
+        let row = |i: usize| {
+            let rate = density_rate(fluid, velocities, i);
+            match solve {
+                Solve::Density => (fluid.density[i] + dt * rate - rho0).max(0.0),
+                Solve::Divergence => {
+                    let fill = (fluid.lists.neighbours(i).len() + 1) as f64 / LATTICE_SITES
+                        + fluid.wall_volume[i];
+                    if fill < MIN_FILL {
+                        0.0
+                    } else {
+                        rate.max(0.0)
+                    }
+                }
+            }
+        };
+        self.residual
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, r)| *r = row(i));
+        self.chunk_sums.clear();
+        self.residual
+            .par_chunks(CHUNK)
+            .map(|chunk| chunk.iter().sum::<f64>())
+            .collect_into_vec(&mut self.chunk_sums);
+        let n = self.residual.len().max(1) as f64;
+        let mean = self.chunk_sums.iter().sum::<f64>() / n / rho0;
+        match solve {
+            Solve::Density => mean,
+            Solve::Divergence => mean * dt,
+        }
+    }
+}
+
+/// The kernel gradient of the solves (module doc: the density's own).
+#[inline(always)]
+fn gradient(kernels: &Kernels, x_ij: &Vec3) -> Vec3 {
+    kernels.poly6_gradient(x_ij, x_ij.norm_squared())
+}
+
+/// `Dρ_i/Dt` (module doc), kg/(m³ s).
+#[inline]
+fn density_rate(fluid: &Fluid, velocities: &[Vec3], i: usize) -> f64 {
+    let (x_i, v_i) = (fluid.positions[i], velocities[i]);
+    let mut rate = 0.0;
+    for &j in fluid.lists.neighbours(i) {
+        let j = j as usize;
+        rate += (v_i - velocities[j]).dot(&gradient(fluid.kernels, &(x_i - fluid.positions[j])));
+    }
+    rate * fluid.mass + fluid.rest_density * v_i.dot(&fluid.wall_gradient[i])
+}
+
+/// `v_i += dt a_i` with the pressure accelerations of `kappa` (module doc).
+fn apply_pressure(fluid: &Fluid, kappa: &[f64], dt: f64, velocities: &mut [Vec3]) {
+    let scaled_mass = fluid.mass * fluid.gradient_scale;
+    velocities.par_iter_mut().enumerate().for_each(|(i, v)| {
+        let x_i = fluid.positions[i];
+        let k_i = kappa[i];
+        let mut sum = Vec3::zeros();
+        for &j in fluid.lists.neighbours(i) {
+            let j = j as usize;
+            let k = k_i + kappa[j];
+            if k != 0.0 {
+                sum += gradient(fluid.kernels, &(x_i - fluid.positions[j])) * k;
+            }
+        }
+        let wall = fluid.wall_gradient[i] * (k_i * fluid.rest_density);
+        *v -= (sum * scaled_mass + wall) * dt;
+    });
+}
+
+/// A step cannot go on without a consistent state (see [`Solver::step`]'s panics).
+fn fail(error: SolverError) -> ! {
+    panic!(
+        "{}: call Solver::initialise after adding particles",
+        crate::cli::chain(&error)
+    )
+}
+
+impl Solver {
+    /// The DFSPH step (module doc).
+    pub(super) fn step_dfsph(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+    ) -> StepStats {
+        let walls = collider.walls();
+        let mut dfsph = self.dfsph.take().expect("a DFSPH solver");
+        if self.acceleration.len() != particles.len() {
+            // Particles were added or removed by the caller: start from a consistent state.
+            if let Err(error) = self.end_of_step(particles, walls, &mut dfsph, None) {
+                fail(error);
+            }
+        }
+        kick(&mut particles.velocity, &self.acceleration, dt);
+        self.loads.clone_from(&dfsph.non_pressure_loads);
+        let (wall_gradient, wall_volume) = (
+            std::mem::take(&mut dfsph.wall_gradient),
+            std::mem::take(&mut dfsph.wall_volume),
+        );
+        let fluid = Fluid::new(
+            (&self.kernels, &self.params, self.search.lists()),
+            (&particles.position, &particles.density),
+            (&wall_gradient, &wall_volume),
+        );
+        let (iterations, error, converged) = dfsph.solve(
+            Solve::Density,
+            &fluid,
+            dt,
+            &mut particles.velocity,
+            (&self.walls, &mut self.loads),
+        );
+        dfsph.wall_gradient = wall_gradient;
+        dfsph.wall_volume = wall_volume;
+        let mut report = SolveReport {
+            density_iterations: iterations,
+            density_error: error,
+            unconverged: (!converged).then_some((Solve::Density, error)),
+            ..SolveReport::default()
+        };
+
+        let (collision, (removed, non_finite)) = self.drift(particles, dt, collider);
+        if removed > 0 {
+            dfsph.retain(&self.keep);
+        }
+        match self.end_of_step(particles, walls, &mut dfsph, Some(dt)) {
+            Ok(Some((iterations, error, converged))) => {
+                report.divergence_iterations = iterations;
+                report.divergence_error = error;
+                if !converged && report.unconverged.is_none() {
+                    report.unconverged = Some((Solve::Divergence, error));
+                }
+            }
+            Ok(None) => {}
+            Err(error) => fail(error),
+        }
+        self.dfsph = Some(dfsph);
+        self.measure(particles);
+        self.last.removed = removed;
+        self.last.non_finite = non_finite;
+        self.last.collisions = collision.corrected;
+        self.last.solve = Some(report);
+        self.last
+    }
+
+    /// Steps 4 to 6 of the module doc (the divergence-free solve only with a step size):
+    /// neighbours, density, factors, [divergence-free solve,] pressures, non-pressure
+    /// accelerations. The state [`Solver::initialise`] leaves, and each step ends with.
+    pub(super) fn end_of_step(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+        dfsph: &mut Dfsph,
+        divergence_dt: Option<f64>,
+    ) -> Result<Option<(u32, f64, bool)>, SolverError> {
+        self.neighbours(particles, |order| dfsph.permute(order))?;
+        self.summation_density(particles, walls, dfsph.wall_volume_scale);
+        let n = particles.len();
+        dfsph.prepare(n, &self.walls);
+        let (wall_gradient, wall_volume) = (
+            std::mem::take(&mut dfsph.wall_gradient),
+            std::mem::take(&mut dfsph.wall_volume),
+        );
+        let fluid = Fluid::new(
+            (&self.kernels, &self.params, self.search.lists()),
+            (&particles.position, &particles.density),
+            (&wall_gradient, &wall_volume),
+        );
+        dfsph.factors(&fluid);
+        let divergence = divergence_dt.map(|dt| {
+            dfsph.solve(
+                Solve::Divergence,
+                &fluid,
+                dt,
+                &mut particles.velocity,
+                (&self.walls, &mut self.loads),
+            )
+        });
+        dfsph.wall_gradient = wall_gradient;
+        dfsph.wall_volume = wall_volume;
+        dfsph.pressures(particles);
+        self.non_pressure_accelerations(particles, walls, dfsph);
+        if divergence_dt.is_none() {
+            self.loads.clone_from(&dfsph.non_pressure_loads);
+        }
+        Ok(divergence)
+    }
+
+    /// Step 6 of the module doc into `self.acceleration`, the walls' share of it into
+    /// `dfsph.non_pressure_loads`.
+    fn non_pressure_accelerations(
+        &mut self,
+        particles: &Particles,
+        walls: Option<&dyn WallModel>,
+        dfsph: &mut Dfsph,
+    ) {
+        self.acceleration.resize(particles.len(), Vec3::zeros());
+        self.quotients
+            .update(&particles.density, &dfsph.zero_pressure);
+        let state = muller2003::State {
+            lists: self.search.lists(),
+            positions: &particles.position,
+            velocities: &particles.velocity,
+            pressure: &dfsph.zero_pressure,
+            quotients: &self.quotients,
+            correction: None,
+        };
+        muller2003::accelerations(&self.params, &self.kernels, &state, &mut self.acceleration);
+        match walls {
+            Some(walls) => crate::walls::add_forces(
+                &mut self.walls,
+                walls.friction(),
+                &self.params.wall_fluid(particles, &dfsph.zero_pressure),
+                &mut self.acceleration,
+                &mut dfsph.non_pressure_loads,
+                walls.object_count(),
+            ),
+            None => dfsph.non_pressure_loads.clear(),
+        }
+    }
+}
+
+impl Dfsph {
+    /// The frames' pressure: `(κ_i + κ^v_i) ρ_i²`, Pa.
+    pub(super) fn pressures(&self, particles: &mut Particles) {
+        particles
+            .pressure
+            .par_iter_mut()
+            .zip(particles.density.par_iter())
+            .zip(self.kappa.par_iter().zip(self.kappa_divergence.par_iter()))
+            .for_each(|((p, rho), (k, kv))| *p = (k + kv) * rho * rho);
+    }
+}
+
+impl FluidParameters {
+    /// The walls' view of the fluid with the given pressures (no kernel correction).
+    pub(crate) fn wall_fluid<'a>(
+        &self,
+        particles: &'a Particles,
+        pressure: &'a [f64],
+    ) -> crate::walls::FluidState<'a> {
+        crate::walls::FluidState {
+            correction: None,
+            rest_density: self.rest_density,
+            particle_mass: self.particle_mass,
+            viscosity: self.viscosity,
+            // No hydrostatic extrapolation into the wall: with the consistent projection the
+            // walls' pressure is the solves' (module doc); the pass keeps the friction.
+            gravity: Vec3::zeros(),
+            density: &particles.density,
+            pressure,
+            velocity: &particles.velocity,
+        }
+    }
+}
