@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{data, read_frames, same_bytes, tank_grid_with_volume_map, Sandbox};
+use common::{data, read_frames, reference_rows, same_bytes, tank_grid_with_volume_map, Sandbox};
 use floodsph::frames::{frame_path, list_frames, FrameData};
 use floodsph::geometry::Vec3;
 use floodsph::scene::Scene;
@@ -37,6 +37,15 @@ fn preprocess(sb: &Sandbox, mesh: &str, extra: &[&str], grid: &str) {
     let mut args = vec![mesh, "-q", "--up-axis", "z", "-o", grid];
     args.extend_from_slice(extra);
     sb.run(PREPROCESS, &args, None).ok();
+}
+
+/// Linear interpolation of `curve` (ascending in x) at `x`, which it must span.
+fn interpolate(curve: &[(f64, f64)], x: f64) -> f64 {
+    let w = curve
+        .windows(2)
+        .find(|w| x >= w[0].0 && x <= w[1].0)
+        .unwrap_or_else(|| panic!("{x} outside the reference"));
+    w[0].1 + (x - w[0].0) / (w[1].0 - w[0].0) * (w[1].1 - w[0].1)
 }
 
 /// A 0.4 m column in a 0.2 m square tank (10 particles across, h = 2 s = 4 cm) released at rest
