@@ -4,11 +4,12 @@
 //! refusals of keys DFSPH does not use; the error of a solve that does not converge.
 //! (`--resume` to the same bytes: tests/simulate_cli.rs.)
 //!
-//! Ignored until the walls' coupling holds the fluid off the walls (issue 11; the module doc of
+//! Ignored until a column at rest settles against the walls (issue 11; the module doc of
 //! src/solver/bender2015.rs, "Status"): the issue's acceptance checks, a hydrostatic column at
 //! rest against `ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) with its
 //! density error below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at
-//! most 1 %). They fail today: the column boils. `cargo test --release --test dfsph --
+//! most 1 %). They fail today on the peaks (3.5 % and 16.6 %) and the column's pressure (it
+//! churns at 0.6-0.9 m/s). `cargo test --release --test dfsph --
 //! --ignored` runs them.
 
 mod common;
@@ -56,7 +57,7 @@ fn summary(run: &common::Run) -> String {
 /// pressure against `ρ g (H − z)` (interior and the particles within h of a side wall; the
 /// bottom layer rests on the floor), and the floor's load against the column's weight.
 #[test]
-#[ignore = "issue 11: DFSPH's wall coupling does not yet hold the column off the walls"]
+#[ignore = "issue 11: the DFSPH column still churns (peak compression 3.5 %)"]
 fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     let sb = Sandbox::new();
     dfsph_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
@@ -156,7 +157,7 @@ fn dam_break_stays_in_the_tank_deterministically() {
 
 /// The issue's bounds on the dam break's density error: mean at most 0.1 %, peak at most 1 %.
 #[test]
-#[ignore = "issue 11: DFSPH's wall coupling does not yet hold the fluid off the walls"]
+#[ignore = "issue 11: the DFSPH dam break's peak compression is 16.6 %"]
 fn dam_break_density_error_is_within_the_issue_bounds() {
     dam_break(true);
 }

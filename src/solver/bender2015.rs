@@ -12,8 +12,8 @@
 //! 3. `x += dt v`; the collider (the volume-map walls' leak guard, or the paper's distance and
 //!    intersection methods) corrects positions and velocities; particles leaving the domain are
 //!    removed;
-//! 4. neighbours (permuted into cell order), the density `ρ_i = Σ_j m W_ij + ρ0 Λ_i` (the
-//!    walls' share, Bender et al. 2019), the factors `α_i`;
+//! 4. neighbours (permuted into cell order), the density `ρ_i = Σ_j m W_ij + ρ_b,i` (the
+//!    wall's pseudo-particle below), the factors `α_i`;
 //! 5. the divergence-free solve (Algorithm 2), warm-started with half the last step's;
 //! 6. the non-pressure accelerations `a_np` for the next step: gravity, the explicit viscosity
 //!    Laplacian and artificial viscosity and surface tension of `muller2003` (with zero
@@ -21,24 +21,45 @@
 //!    hydrostatic extrapolation into the wall: the walls' pressure is the solves').
 //!
 //! Equations (`m` the particle mass, `∇W_ij` the poly6 gradient: the density is the poly6 sum,
-//! so the solves predict its change with its own derivative; `G_i = ∇Λ_i` the walls' volume
-//! gradient; `s` the pressure-gradient scale, [`super::lattice_poly6_gradient_scale`]):
-//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·G_i` (walls at rest);
+//! so the solves predict its change with its own derivative; `s` the pressure-gradient scale,
+//! [`super::lattice_poly6_gradient_scale`]):
+//! - the walls, after SPlisHSPlasH's volume maps with DFSPH: ONE pseudo-particle per fluid
+//!   particle at the nearest surface point `x_b = x_i − d n` (`d`, `n` from the grid's
+//!   nearest-face query, taken by the walls' sampling only for DFSPH), of volume
+//!   `V_b = β Λ_i / W_s(s_p/2)` (`W_s` the spiky kernel, `β` of
+//!   [`super::lattice_wall_volume_scale`], 0.8896 at `h = 2 s_p`): its density
+//!   `ρ_b = ρ0 V_b W_s(d) = ρ0 β Λ_i ((h − d) / (h − s_p/2))³` equals the volume map's `β ρ0 Λ`
+//!   for the initial lattice's wall layer (which so starts at ρ0: unscaled, 2.4 % over, and the
+//!   first solve threw the box dam break up at 4 m/s) and rises steeply towards the wall. Its
+//!   gradient `B_i = ∇ρ_b / ρ0 = β (W_s(d)/W_s(s_p/2)) G_i + V_b ∇W_s(x_i − x_b)`, the second
+//!   term along `−G_i/|G_i|` (the volume map's direction, smooth at edges and corners; the
+//!   nearest face's normal where `G_i = 0`), `G_i` the volume map's gradient. Measured, why
+//!   not the volume map's own density `β ρ0 Λ_i` and gradient `β G_i`: a wall layer's density
+//!   *falls* as it nears a flat wall (at half a spacing, `∂/∂d` of the fluid sum is
+//!   +0.527 / s_p and of `β Λ` −0.423 / s_p), the constraint cannot repel it and the 0.4 m
+//!   column boiled at 2-3 m/s; with the density `β ρ0 Λ` kept and only the gradient replaced by
+//!   the pseudo-particle's (`Λ / W(d)` its volume, as the issue planned) the prediction repels
+//!   but the density does not follow: the floor layer sank to 0.1 mm off the floor, peak
+//!   compression 30 %; with `ρ_b` but the gradient's `G_i` term left out (SPlisHSPlasH's
+//!   `V_b ∇W`) the solve still predicts a fall of density towards the wall (0.38 against the
+//!   fluid's 0.527 / s_p) and the column blew up within 0.03 s, and with `n` the nearest face's
+//!   normal in place of `−G/|G|` the corner particles were driven into the walls;
+//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest);
 //! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
-//!   `a_i = −s Σ_j m (κ_i + κ_j) ∇W_ij − κ_i ρ0 G_i`: the transpose of the density's gradient
-//!   (the consistent projection, SPlisHSPlasH's form). Measured on the hydrostatic column: the
+//!   `a_i = −s Σ_j m (κ_i + κ_j) ∇W_ij − κ_i ρ0 B_i`: the transpose of the density's gradient
+//!   (the consistent projection, SPlisHSPlasH's form, the wall's term with the particle's own
+//!   `κ_i` once, as its `1.0 · k_i`). Measured on the hydrostatic column: the
 //!   pressure-mirrored wall term of `walls::bender2019` (`2 κ_i ρ_i G_i`, with the density rate
 //!   unchanged) makes the Jacobi iteration diverge (the mean error stalls at 0.4-1.4 % within
 //!   three steps), the consistent one converges in 2-20 iterations;
-//! - the walls' volume and gradient times `β` ([`super::lattice_wall_volume_scale`], 0.8896 at
-//!   `h = 2 s`), so that the initial lattice starts at ρ0 next to a wall (unscaled, that layer
-//!   starts 2.4 % over, and the first step's solve threw the bundled box dam break up at 4 m/s
-//!   within 0.04 s);
 //! - the factor: the change of `Dρ_i/Dt` that `κ_i` alone makes is `−dt κ_i d_i`, with
-//!   `d_i = (s S_i + ρ0 G_i)·(S_i + ρ0 G_i) + s Σ_j |m ∇W_ij|²`, `S_i = Σ_j m ∇W_ij`; the
-//!   solves use `1 / d_i` (0 where `d_i` is not positive: a particle without neighbours);
-//! - constant-density solve: residual `r_i = max(ρ_i + dt Dρ_i/Dt − ρ0, 0)`, increment
-//!   `κ_i += r_i / (dt² d_i)`, until the mean `⟨r_i⟩ / ρ0` is at most `density_tolerance`;
+//!   `d_i = (s S_i + ρ0 B_i)·(S_i + ρ0 B_i) + s Σ_j |m ∇W_ij|²`, `S_i = Σ_j m ∇W_ij` (the wall
+//!   in the sum of gradients, not in the sum of squares: it does not move); the solves use
+//!   `1 / d_i` (0 where `d_i` is not positive: a particle without neighbours);
+//! - constant-density solve: residual `r_i = ρ_i + dt Dρ_i/Dt − ρ0`, increment
+//!   `κ_i += r_i / (dt² d_i)` where `r_i > 0`; in the first iteration only, an expanding
+//!   particle gives back half of its step, `κ_i += max(r_i / (2 dt² d_i), −κ_i)`; until the mean
+//!   `⟨max(r_i, 0)⟩ / ρ0` is at most `density_tolerance`;
 //! - divergence-free solve: `r_i = max(Dρ_i/Dt, 0)` (0 for a particle whose neighbourhood is
 //!   less than [`MIN_FILL`] full: free-surface particles, which SPlisHSPlasH leaves out the
 //!   same way), increment `κ_i += r_i / (dt d_i)`, until `⟨r_i⟩ dt / ρ0` is at most
@@ -54,20 +75,23 @@
 //! particle spacing and `v_max = max |v| + max |a_np| · max_time_step` (what the non-pressure
 //! forces can add within a step: a column at rest still has gravity).
 //!
-//! Loads: the walls' pressure impulses of both solves over the step, `m K_i ρ0 G_i / dt`
+//! Loads: the walls' pressure impulses of both solves over the step, `m K_i ρ0 B_i / dt`
 //! per sample (`K_i` the solve's total `κ_i`), plus the walls' friction.
 //!
-//! Status (issue 11, first increment), measured: the solves converge (the small dam break of
-//! tests/data: 2.00 + 1.01 iterations per step) and the run is byte-identical at 1 and 2
-//! threads and through `--resume`, but the coupling to the volume-map walls does not hold the
-//! fluid off the walls: a wall layer's density `Σ_j m W_ij + β ρ0 Λ_i` *falls* as it nears a
-//! flat wall (at half a spacing, `∂/∂d` of the fluid sum is +0.527 / s and of `β Λ` −0.423 / s,
-//! computed on the lattice), so the constraint does not repel it, and the 0.4 m hydrostatic
-//! column boils (speeds of 2-3 m/s, particles at the floor held only by the leak guard). The
-//! bundled box dam break blows up at its wall impact (t = 0.29 s) with the distance method too
-//! (positions corrected after the solve). The planned fix is SPlisHSPlasH's: the wall's share
-//! in the solves as one pseudo-particle at the nearest surface point (volume `Λ / W(d)`), whose
-//! gradient grows towards the wall; see the issue's plan.
+//! Why the give-back: with increments only ever positive, a warm-started `κ` that overshoots
+//! is never taken back (the residual of an expanding particle is clamped at 0): measured on the
+//! hydrostatic column with the wall form above, the column rose from 0.40 m to the tank's
+//! 0.49 m within 0.2 s and boiled at 2-3 m/s; with the give-back it keeps its height (speeds
+//! 0.6-0.9 m/s). Allowing negative increments in every iteration made the Jacobi iteration
+//! diverge in the first step; halving the warm start instead left the column's solve
+//! unconverged at `max_iterations`.
+//!
+//! Status (issue 11, second increment), measured: the bundled box dam break runs its 2 s
+//! (928 steps, 2.09 + 1.19 iterations per step, mean compression in the frames 0.01 %, peak
+//! 11.7 %); the small dam break of tests/data keeps its 250 particles (peak 16.6 %); the 0.4 m
+//! hydrostatic column keeps its height, mean compression 0.016 % (the issue's 0.1 % met) but
+//! peak 3.5 % (1 % asked), and it still churns at 0.6-0.9 m/s with the layers' pressure off
+//! `ρ g (H − z)` by tens of % (the acceptance tests in tests/dfsph.rs stay ignored).
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
@@ -141,7 +165,7 @@ pub(crate) struct Dfsph {
     settings: DfsphSettings,
     /// The particle spacing `s_p`, m, of the CFL step.
     spacing: f64,
-    /// β of [`super::lattice_wall_volume_scale`] on the walls' volume and its gradient.
+    /// β of [`super::lattice_wall_volume_scale`] on the walls' volume (the pseudo-particle's).
     wall_volume_scale: f64,
     /// `1 / d_i`, m⁸/kg².
     factor: Vec<f64>,
@@ -154,7 +178,7 @@ pub(crate) struct Dfsph {
     increment: Vec<f64>,
     /// Scratch: the residuals `r_i`.
     residual: Vec<f64>,
-    /// `G_i`, 1/m, 0 away from the walls.
+    /// The wall pseudo-particle's `B_i` (module doc), 1/m, 0 away from the walls.
     wall_gradient: Vec<Vec3>,
     /// `Λ_i`, 0 away from the walls.
     wall_volume: Vec<f64>,
@@ -294,8 +318,16 @@ impl Dfsph {
     }
 
     /// Sizes the per-particle buffers to `n` particles (new particles start without pressure)
-    /// and spreads the wall samples over them.
-    fn prepare(&mut self, n: usize, walls: &WallSamples) {
+    /// and spreads the wall samples over them: `Λ_i`, the pseudo-particle's `V_b ∇W_ib`, and
+    /// its density in place of the volume map's `β ρ0 Λ_i` (added by the density pass) in
+    /// `density`.
+    fn prepare(
+        &mut self,
+        n: usize,
+        walls: &WallSamples,
+        (h, rho0): (f64, f64),
+        density: &mut [f64],
+    ) {
         self.kappa.resize(n, 0.0);
         self.kappa_divergence.resize(n, 0.0);
         self.increment.resize(n, 0.0);
@@ -307,9 +339,35 @@ impl Dfsph {
         self.wall_volume.clear();
         self.wall_volume.resize(n, 0.0);
         let beta = self.wall_volume_scale;
-        for (&i, fields) in walls.particle.iter().zip(&walls.fields) {
-            self.wall_gradient[i as usize] = fields.gradient * beta;
-            self.wall_volume[i as usize] = fields.volume * beta;
+        let surface = walls.distance.len() == walls.len();
+        let reference = h - 0.5 * self.spacing;
+        for (k, (&i, fields)) in walls.particle.iter().zip(&walls.fields).enumerate() {
+            let (i, volume) = (i as usize, fields.volume * beta);
+            self.wall_volume[i] = volume;
+            let distance = if surface {
+                walls.distance[k]
+            } else {
+                f64::INFINITY
+            };
+            if distance.is_finite() {
+                // The pseudo-particle (module doc): `ρ_b = ρ0 β Λ ((h − d) / (h − s/2))³`, the
+                // density pass added `ρ0 β Λ`; `B_i` its gradient over ρ0.
+                let d = distance.min(h);
+                let ratio = (h - d) / reference;
+                density[i] += rho0 * volume * (ratio * ratio * ratio - 1.0);
+                let g = fields.gradient.norm();
+                let n = if g > 0.0 {
+                    -fields.gradient / g
+                } else {
+                    walls.normal[k]
+                };
+                self.wall_gradient[i] = fields.gradient * (beta * ratio * ratio * ratio)
+                    - n * (3.0 * volume * ratio * ratio / reference);
+            } else {
+                // No nearest point (a wall model without it, or beyond the grid's band): the
+                // volume map's own density and gradient.
+                self.wall_gradient[i] = fields.gradient * beta;
+            }
         }
     }
 
@@ -378,6 +436,7 @@ impl Dfsph {
             Solve::Density => 1.0 / (dt * dt),
             Solve::Divergence => 1.0 / dt,
         };
+        let mut give_back = true;
         let converged = loop {
             if iterations >= min_iterations && error <= tolerance {
                 break true;
@@ -385,14 +444,27 @@ impl Dfsph {
             if iterations >= self.settings.max_iterations {
                 break false;
             }
+            // A negative residual (the constant-density solve's expansion) lowers `κ_i`, never
+            // below 0: the warm start must be able to give back what it overshot. Measured on
+            // the hydrostatic column: with increments clamped at 0 instead, a warm-started `κ`
+            // that lifts the column is never taken back, the column rose from 0.40 m to the
+            // tank's 0.49 m within 0.2 s and boiled at 2-3 m/s.
             self.increment
                 .par_iter_mut()
+                .zip(total.par_iter_mut())
                 .zip(self.residual.par_iter().zip(self.factor.par_iter()))
-                .for_each(|(k, (r, f))| *k = r * f * per_residual);
-            total
-                .par_iter_mut()
-                .zip(self.increment.par_iter())
-                .for_each(|(t, k)| *t += k);
+                .for_each(|((k, t), (r, f))| {
+                    let step = r * f * per_residual;
+                    *k = if step >= 0.0 {
+                        step
+                    } else if give_back {
+                        (0.5 * step).max(-*t)
+                    } else {
+                        0.0
+                    };
+                    *t += *k;
+                });
+            give_back = false;
             apply_pressure(fluid, &self.increment, dt, velocities);
             error = self.residuals(solve, fluid, velocities, dt);
             iterations += 1;
@@ -416,7 +488,7 @@ impl Dfsph {
         let row = |i: usize| {
             let rate = density_rate(fluid, velocities, i);
             match solve {
-                Solve::Density => (fluid.density[i] + dt * rate - rho0).max(0.0),
+                Solve::Density => fluid.density[i] + dt * rate - rho0,
                 Solve::Divergence => {
                     let fill = (fluid.lists.neighbours(i).len() + 1) as f64 / LATTICE_SITES
                         + fluid.wall_volume[i];
@@ -435,7 +507,7 @@ impl Dfsph {
         self.chunk_sums.clear();
         self.residual
             .par_chunks(CHUNK)
-            .map(|chunk| chunk.iter().sum::<f64>())
+            .map(|chunk| chunk.iter().map(|r| r.max(0.0)).sum::<f64>())
             .collect_into_vec(&mut self.chunk_sums);
         let n = self.residual.len().max(1) as f64;
         let mean = self.chunk_sums.iter().sum::<f64>() / n / rho0;
@@ -571,7 +643,12 @@ impl Solver {
         self.neighbours(particles, |order| dfsph.permute(order))?;
         self.summation_density(particles, walls, dfsph.wall_volume_scale);
         let n = particles.len();
-        dfsph.prepare(n, &self.walls);
+        dfsph.prepare(
+            n,
+            &self.walls,
+            (self.params.support_radius, self.params.rest_density),
+            &mut particles.density,
+        );
         let (wall_gradient, wall_volume) = (
             std::mem::take(&mut dfsph.wall_gradient),
             std::mem::take(&mut dfsph.wall_volume),

@@ -191,6 +191,8 @@ impl Solver {
             });
         }
         let beta = lattice_wall_volume_scale(particle_spacing, self.params.support_radius);
+        // The wall pseudo-particle sits at the nearest surface point (bender2015's doc).
+        self.walls.with_surface = true;
         self.dfsph = Some(Box::new(bender2015::Dfsph::new(
             settings,
             particle_spacing,

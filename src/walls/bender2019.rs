@@ -164,24 +164,51 @@ impl<'a> VolumeMapWalls<'a> {
         };
         Some((solid, object))
     }
+
+    /// The distance from `p` to the nearest surface point and the unit normal there into the
+    /// fluid (infinite distance where the grid has no answer). The normal is the direction
+    /// from the nearest point to `p` (exact at edges and corners, where the feature's
+    /// pseudonormal is only an average), the feature's normal when `p` is on the surface or in
+    /// the solid (distance 0 then).
+    fn surface(&self, p: &Vec3) -> (f64, Vec3) {
+        let Some(q) = self.grid.query(p) else {
+            return (f64::INFINITY, Vec3::zeros());
+        };
+        let (signed, normal) = match self.side {
+            FluidSide::Outside => (q.signed_distance, q.normal),
+            FluidSide::Inside => (-q.signed_distance, -q.normal),
+        };
+        if signed > 1e-9 * self.map.support_radius() {
+            (q.distance, (p - q.closest_point) / q.distance)
+        } else {
+            (0.0, normal)
+        }
+    }
 }
 
 impl WallModel for VolumeMapWalls<'_> {
     fn sample(&self, positions: &[Vec3], samples: &mut WallSamples) {
         samples.clear();
-        let found: Vec<(u32, WallFields, u32)> = positions
+        let with_surface = samples.with_surface;
+        type Found = (u32, WallFields, u32, Option<(f64, Vec3)>);
+        let found: Vec<Found> = positions
             .par_iter()
             .enumerate()
             .with_min_len(256)
             .filter_map(|(i, p)| {
                 let (fields, object) = self.fields_and_object(p)?;
-                Some((i as u32, fields, object))
+                let surface = with_surface.then(|| self.surface(p));
+                Some((i as u32, fields, object, surface))
             })
             .collect();
-        for (i, fields, object) in found {
+        for (i, fields, object, surface) in found {
             samples.particle.push(i);
             samples.fields.push(fields);
             samples.object.push(object);
+            if let Some((distance, normal)) = surface {
+                samples.distance.push(distance);
+                samples.normal.push(normal);
+            }
         }
     }
 
