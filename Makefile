@@ -49,6 +49,8 @@ demo: build
 	@echo
 	@echo "demo: COLLADA files of the city flood, one per frame: out/city/dae/frame_NNNNNN.dae"
 	@echo "      (particles: out/city/frames/*.parquet, surfaces: out/city/surfaces/*.ply)"
+	@echo "      gauges and loads: out/city/frames/_gauges.parquet, _loads.parquet; plots:"
+	@echo "      make venv && .venv/bin/python examples/pandas/flood_analysis.py out/city/frames out/city/plots"
 	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
 	@echo "      or headless: make preview"
 
