@@ -94,17 +94,7 @@ fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     assert!(worst_mean < 1e-3, "mean density error {worst_mean}");
     assert!(worst_peak < 1e-2, "peak density error {worst_peak}");
 
-    let surface = late
-        .iter()
-        .map(|f| {
-            f.position
-                .iter()
-                .map(|p| p[2] as f64)
-                .fold(f64::MIN, f64::max)
-        })
-        .sum::<f64>()
-        / late.len() as f64
-        + 0.5 * s;
+    let surface = common::settled_surface(&late, s);
     // The column holds 10 × 10 × 20 particles of the lattice mass: incompressible, it stands
     // 0.4 m to within half a spacing.
     assert!(
@@ -129,16 +119,8 @@ fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     );
     // The floor carries the weight (_loads.parquet, the walls' forces on the model): 1 % allows
     // what is left of the settling.
-    let columns = common::f64_columns(&sb.path("out").join("_loads.parquet"));
-    let late_rows: Vec<usize> = (0..columns["time"].len())
-        .filter(|&r| columns["time"][r] >= 1.0 - 1e-9)
-        .collect();
-    let fz = late_rows.iter().map(|&r| columns["fz"][r]).sum::<f64>() / late_rows.len() as f64;
-    let frame = floodsph::frames::read_frame(frame_path(&sb.path("out"), 0), Some(0)).unwrap();
-    let mass = Scene::from_json(&frame.metadata.scene_json.unwrap())
-        .unwrap()
-        .physics
-        .particle_mass;
+    let fz = common::means_from(&sb.path("out").join("_loads.parquet"), 1.0)["fz"];
+    let mass = common::scene_mass(&sb.path("out"));
     let weight = 2000.0 * mass * G;
     eprintln!("load on the tank: {fz:.2} N, weight {weight:.2} N");
     assert!(

@@ -76,17 +76,7 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
     let all = read_frames(&sb.path("out"));
     let late: Vec<&FrameData> = all.iter().filter(|f| f.time >= 1.5 - 1e-9).collect();
     assert!(late.len() >= 20, "{} frames after 1.5 s", late.len());
-    let surface = late
-        .iter()
-        .map(|f| {
-            f.position
-                .iter()
-                .map(|p| p[2] as f64)
-                .fold(f64::MIN, f64::max)
-        })
-        .sum::<f64>()
-        / late.len() as f64
-        + 0.5 * s;
+    let surface = common::settled_surface(&late, s);
     // The column holds 10 × 10 × 20 particles of the lattice mass (1 % under ρ0 s³, see
     // scene docs): its surface at rest is at 0.4 m to that 1 %, i.e. 4 mm; measured 1.8 mm
     // above. Required: within half a spacing (10 mm), the bound for settling.
@@ -132,7 +122,7 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
     // wall's face (where the kernel holds half a ball of water) against ρ g (H − z), the level
     // against the surface, within the same 1.5 % of ρ g H (and 1.5 % of H); and the floor's
     // load (the force on the model, _loads.parquet) against the column's weight.
-    let gauges = means_from(&sb.path("out").join("_gauges.parquet"), 1.5);
+    let gauges = common::means_from(&sb.path("out").join("_gauges.parquet"), 1.5);
     for (name, z) in [("middle", 0.2), ("wall", 0.1)] {
         let expected = rho0 * G * (surface - z);
         let error = (gauges[name] - expected) / rho_g_h;
@@ -151,43 +141,15 @@ fn hydrostatic_column_carries_rho_g_depth_down_to_the_floor_and_walls() {
         gauges["depth"]
     );
     assert!((gauges["depth"] - surface).abs() < 0.015 * surface);
-    let weight = 2000.0 * scene_mass(&sb.path("out")) * G;
+    let weight = 2000.0 * common::scene_mass(&sb.path("out")) * G;
     // One object: one row per frame.
-    let fz = means_from(&sb.path("out").join("_loads.parquet"), 1.5)["fz"];
+    let fz = common::means_from(&sb.path("out").join("_loads.parquet"), 1.5)["fz"];
     eprintln!("load on the tank: {fz:.2} N, weight {weight:.2} N");
     // The floor carries the weight: measured to 0.1 % after settling; 1 % allows the slosh.
     assert!(
         (-fz - weight).abs() < 0.01 * weight,
         "load {fz} N, weight {weight} N"
     );
-}
-
-/// The mean over rows with `time ≥ from` of every f64 column of a Parquet file.
-fn means_from(path: &std::path::Path, from: f64) -> std::collections::HashMap<String, f64> {
-    let columns = common::f64_columns(path);
-    let late: Vec<bool> = columns["time"].iter().map(|&t| t >= from - 1e-9).collect();
-    let count = late.iter().filter(|&&l| l).count() as f64;
-    columns
-        .into_iter()
-        .map(|(name, values)| {
-            let sum: f64 = values
-                .iter()
-                .zip(&late)
-                .filter(|(_, &l)| l)
-                .map(|(v, _)| v)
-                .sum();
-            (name, sum / count)
-        })
-        .collect()
-}
-
-/// The particle mass the run used (its scene in a frame's metadata).
-fn scene_mass(out: &std::path::Path) -> f64 {
-    let frame = floodsph::frames::read_frame(frame_path(out, 0), Some(0)).unwrap();
-    Scene::from_json(&frame.metadata.scene_json.unwrap())
-        .unwrap()
-        .physics
-        .particle_mass
 }
 
 /// The small dam break of `small_dam.toml` with the volume-map walls: every particle in the

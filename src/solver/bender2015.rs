@@ -225,6 +225,25 @@ impl<'a> Fluid<'a> {
 }
 
 impl Dfsph {
+    /// Runs `f` with the fluid's view of the state; the walls' arrays are lent out of `self`
+    /// for the call, so that `f` may also change the solver's other buffers.
+    fn with_fluid<R>(
+        &mut self,
+        shared: (&Kernels, &FluidParameters, &NeighbourLists),
+        particles: (&[Vec3], &[f64]),
+        f: impl FnOnce(&mut Dfsph, &Fluid) -> R,
+    ) -> R {
+        let wall_gradient = std::mem::take(&mut self.wall_gradient);
+        let wall_volume = std::mem::take(&mut self.wall_volume);
+        let result = f(
+            self,
+            &Fluid::new(shared, particles, (&wall_gradient, &wall_volume)),
+        );
+        self.wall_gradient = wall_gradient;
+        self.wall_volume = wall_volume;
+        result
+    }
+
     pub fn new(
         settings: DfsphSettings,
         spacing: f64,
@@ -581,24 +600,19 @@ impl Solver {
         }
         kick(&mut particles.velocity, &self.acceleration, dt);
         self.loads.clone_from(&dfsph.non_pressure_loads);
-        let (wall_gradient, wall_volume) = (
-            std::mem::take(&mut dfsph.wall_gradient),
-            std::mem::take(&mut dfsph.wall_volume),
-        );
-        let fluid = Fluid::new(
+        let (iterations, error, converged) = dfsph.with_fluid(
             (&self.kernels, &self.params, self.search.lists()),
             (&particles.position, &particles.density),
-            (&wall_gradient, &wall_volume),
+            |dfsph, fluid| {
+                dfsph.solve(
+                    Solve::Density,
+                    fluid,
+                    dt,
+                    &mut particles.velocity,
+                    (&self.walls, &mut self.loads),
+                )
+            },
         );
-        let (iterations, error, converged) = dfsph.solve(
-            Solve::Density,
-            &fluid,
-            dt,
-            &mut particles.velocity,
-            (&self.walls, &mut self.loads),
-        );
-        dfsph.wall_gradient = wall_gradient;
-        dfsph.wall_volume = wall_volume;
         let mut report = SolveReport {
             density_iterations: iterations,
             density_error: error,
@@ -649,27 +663,22 @@ impl Solver {
             (self.params.support_radius, self.params.rest_density),
             &mut particles.density,
         );
-        let (wall_gradient, wall_volume) = (
-            std::mem::take(&mut dfsph.wall_gradient),
-            std::mem::take(&mut dfsph.wall_volume),
-        );
-        let fluid = Fluid::new(
+        let divergence = dfsph.with_fluid(
             (&self.kernels, &self.params, self.search.lists()),
             (&particles.position, &particles.density),
-            (&wall_gradient, &wall_volume),
+            |dfsph, fluid| {
+                dfsph.factors(fluid);
+                divergence_dt.map(|dt| {
+                    dfsph.solve(
+                        Solve::Divergence,
+                        fluid,
+                        dt,
+                        &mut particles.velocity,
+                        (&self.walls, &mut self.loads),
+                    )
+                })
+            },
         );
-        dfsph.factors(&fluid);
-        let divergence = divergence_dt.map(|dt| {
-            dfsph.solve(
-                Solve::Divergence,
-                &fluid,
-                dt,
-                &mut particles.velocity,
-                (&self.walls, &mut self.loads),
-            )
-        });
-        dfsph.wall_gradient = wall_gradient;
-        dfsph.wall_volume = wall_volume;
         dfsph.pressures(particles);
         self.non_pressure_accelerations(particles, walls, dfsph);
         if divergence_dt.is_none() {

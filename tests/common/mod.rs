@@ -296,3 +296,48 @@ pub fn worst_layer_errors(
     }
     worst
 }
+
+/// The mean over rows with `time ≥ from` of every f64 column of a Parquet file.
+pub fn means_from(path: &std::path::Path, from: f64) -> std::collections::HashMap<String, f64> {
+    let columns = f64_columns(path);
+    let late: Vec<bool> = columns["time"].iter().map(|&t| t >= from - 1e-9).collect();
+    let count = late.iter().filter(|&&l| l).count() as f64;
+    columns
+        .into_iter()
+        .map(|(name, values)| {
+            let sum: f64 = values
+                .iter()
+                .zip(&late)
+                .filter(|(_, &l)| l)
+                .map(|(v, _)| v)
+                .sum();
+            (name, sum / count)
+        })
+        .collect()
+}
+
+/// The particle mass the run used (its scene in a frame's metadata).
+pub fn scene_mass(out: &std::path::Path) -> f64 {
+    let frame =
+        floodsph::frames::read_frame(floodsph::frames::frame_path(out, 0), Some(0)).unwrap();
+    floodsph::scene::Scene::from_json(&frame.metadata.scene_json.unwrap())
+        .unwrap()
+        .physics
+        .particle_mass
+}
+
+/// The free surface of a column at rest: over `frames`, the mean of the top particle's height
+/// plus half the spacing `s` (a particle stands for a cube of side `s`), m.
+pub fn settled_surface(frames: &[&floodsph::frames::FrameData], s: f64) -> f64 {
+    frames
+        .iter()
+        .map(|f| {
+            f.position
+                .iter()
+                .map(|p| p[2] as f64)
+                .fold(f64::MIN, f64::max)
+        })
+        .sum::<f64>()
+        / frames.len() as f64
+        + 0.5 * s
+}
