@@ -665,3 +665,23 @@ fn the_commented_scene_of_the_docs_is_valid() {
     );
     assert!((scene.physics.surface_tension.unwrap().threshold - 0.5 / h).abs() < 1e-9);
 }
+
+/// DFSPH takes no equation of state, so a scene without gravity (where the free-fall speed
+/// of the blow-up check is 0) must still load: its blow-up speed is then the one at which the
+/// CFL step `cfl s / v` falls below `min_time_step` (docs/scene.md).
+#[test]
+fn dfsph_without_gravity_loads_with_the_cfl_speed_limit() {
+    let text = std::fs::read_to_string(fixture("dam_break.toml")).unwrap()
+        + "\n[physics]\ngravity = [0, 0, 0]\n\n[solver]\nkind = \"dfsph\"\n";
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("zero_g.toml");
+    std::fs::write(&path, text).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    let settings = match scene.solver {
+        floodsph::solver::SolverKind::Dfsph(settings) => settings,
+        other => panic!("expected DFSPH, got {other:?}"),
+    };
+    let expected = settings.cfl * scene.particle_spacing / settings.min_time_step;
+    let speed = scene.physics.equation_of_state.speed_of_sound();
+    assert!(close(speed, expected), "{speed} vs {expected}");
+}

@@ -254,8 +254,10 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         speed: scene.physics.equation_of_state.speed_of_sound(),
         what: if scene.solver.is_wcsph() {
             "the speed of sound of the equation of state"
-        } else {
+        } else if scene.physics.gravity.iter().any(|&g| g != 0.0) {
             "10 × the free-fall speed √(2 g H) of the fluid column"
+        } else {
+            "the speed at which the CFL step falls below solver.min_time_step"
         },
     };
     let bed = setup::gauge_bed(scene, obstacle.as_ref())?;

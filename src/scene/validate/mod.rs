@@ -407,8 +407,15 @@ fn resolve_physics(
         }
     }
     // With DFSPH the derived Tait equation stays only as the blow-up speed (10 × the free-fall
-    // speed of the column).
-    let equation_of_state = resolve_equation_of_state(&raw.equation_of_state, check, g, fluid)?;
+    // speed of the column). Without gravity there is no free-fall speed: DFSPH's blow-up speed is then the one at
+    // which its CFL step would fall below min_time_step (`cfl s / min_time_step`).
+    let equation_of_state = match solver {
+        SolverKind::Dfsph(settings) if !(g * fluid_height(fluid) > 0.0) => EquationOfState::Tait {
+            speed_of_sound: settings.cfl * spacing / settings.min_time_step,
+            gamma: 7.0,
+        },
+        _ => resolve_equation_of_state(&raw.equation_of_state, check, g, fluid)?,
+    };
     let surface_tension = match &raw.surface_tension {
         None => None,
         Some(st) => Some(SurfaceTension {
