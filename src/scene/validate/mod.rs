@@ -410,7 +410,7 @@ fn resolve_physics(
     // speed of the column). Without gravity there is no free-fall speed: DFSPH's blow-up speed is then the one at
     // which its CFL step would fall below min_time_step (`cfl s / min_time_step`).
     let equation_of_state = match solver {
-        SolverKind::Dfsph(settings) if !(g * fluid_height(fluid) > 0.0) => EquationOfState::Tait {
+        SolverKind::Dfsph(settings) if g * fluid_height(fluid) == 0.0 => EquationOfState::Tait {
             speed_of_sound: settings.cfl * spacing / settings.min_time_step,
             gamma: 7.0,
         },
