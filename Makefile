@@ -7,10 +7,14 @@ VENV := .venv
 PYTHON := $(VENV)/bin/python
 # Pinned so that a clean clone gets the versions the tests were written against.
 PY_PACKAGES := pandas==2.2.3 pyarrow==18.1.0 numpy==2.1.3 trimesh==4.5.3 pycollada==0.8 matplotlib==3.9.2
-# Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp).
-APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils
+# Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp; Chromium for
+# the viewer test).
+APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils chromium
 
-.PHONY: all build test check demo bench bench-floodsph bench-splashsurf report report-quick preview venv apt-deps clean
+# npm packages of the glTF tests and the viewer (tools/node/package.json, pinned by its lock).
+NODE_DIR := tools/node
+
+.PHONY: all build test check demo bench bench-floodsph bench-splashsurf report report-quick preview viewer venv apt-deps node-deps clean
 
 all: build
 
@@ -25,6 +29,13 @@ $(VENV)/.stamp:
 
 venv: $(VENV)/.stamp
 
+# A stamp, like the venv: `npm ci` once per lock file.
+$(NODE_DIR)/node_modules/.stamp: $(NODE_DIR)/package-lock.json
+	npm ci --prefix $(NODE_DIR) --no-audit --no-fund --loglevel=error
+	touch $@
+
+node-deps: $(NODE_DIR)/node_modules/.stamp
+
 apt-deps:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
@@ -33,7 +44,7 @@ apt-deps:
 	fi
 
 # Tests run in release mode: the physics tests need it, and one profile builds once.
-test: venv apt-deps
+test: venv apt-deps node-deps
 	$(CARGO) test --release --all-targets
 	$(MAKE) --no-print-directory report-quick
 
@@ -43,9 +54,12 @@ check:
 	$(CARGO) clippy --release --all-targets -- -D warnings
 	$(MAKE) test
 
-# The whole pipeline on the default scene (the city flood), then where to look.
+# The whole pipeline on the default scene (the city flood), then where to look. DEMO_EXPORT
+# chooses the files written: dae (COLLADA, the default), glb (glTF) or both ("dae glb": +8.5 s
+# and +460 MB on the demo).
+DEMO_EXPORT ?= dae
 demo: build
-	$(MAKE) --no-print-directory -f pipelines/city.mk
+	$(MAKE) --no-print-directory -f pipelines/city.mk $(DEMO_EXPORT)
 	@echo
 	@echo "demo: COLLADA files of the city flood, one per frame: out/city/dae/frame_NNNNNN.dae"
 	@echo "      (particles: out/city/frames/*.parquet, surfaces: out/city/surfaces/*.ply)"
@@ -53,6 +67,14 @@ demo: build
 	@echo "      make venv && .venv/bin/python examples/pandas/flood_analysis.py out/city/frames out/city/plots"
 	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
 	@echo "      or headless: make preview"
+	@echo "      In a browser: make viewer, then python3 -m http.server -d out/city/viewer"
+	@echo "      and open http://localhost:8000/ (glTF frames: out/city/glb/)"
+
+# The flood in a browser: the demo's surfaces as glTF (out/city/glb/) and a static page that
+# plays them (out/city/viewer/: three.js copied beside it, so it needs no network).
+viewer: build node-deps
+	$(MAKE) --no-print-directory -f pipelines/city.mk glb
+	python3 tools/viewer/build.py out/city/viewer out/city/glb scenes/city/flood.toml
 
 # Headless Blender renders of a few demo frames (tools/preview.py: Cycles on the CPU). Runs the
 # demo first if its COLLADA files are missing, and installs Debian's blender (about 650 MB) if it

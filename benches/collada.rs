@@ -1,12 +1,15 @@
 //! COLLADA export throughput: a 1.5 M-triangle water sheet plus a box, written to a sink
 //! (formatting alone), to a plain file, and through `AtomicFile` (what `export` does: temp
-//! file, fsync, rename). Prints MB/s of output and the peak-memory growth while writing.
+//! file, fsync, rename); then the same meshes as glTF (`.glb`) to a sink and through
+//! `AtomicFile`. Prints MB/s of output, the median time of one document (the figure to compare
+//! between the formats: their sizes differ) and the peak-memory growth while writing.
 //!
 //! `cargo bench --bench collada` (set `COLLADA_BENCH_CELLS` to change the grid, default 866:
 //! 751 689 vertices, 1 499 912 triangles). Under `cargo test` it is a quick smoke run.
 
 use floodsph::atomic_file::AtomicFile;
 use floodsph::collada::{write_collada, ColladaOptions, UpAxis};
+use floodsph::gltf::{write_glb, GltfOptions};
 use floodsph::surface_mesh::SurfaceMesh;
 use std::io::{self, Write};
 use std::time::Instant;
@@ -138,10 +141,11 @@ fn report(label: &str, bytes: u64, timings: &[Timing]) {
     cpu.sort_by(f64::total_cmp);
     let mb = bytes as f64 / 1e6;
     println!(
-        "{label:<30} {mb:>6.1} MB  wall: best {:>5.0} MB/s, median {:>5.0} MB/s  \
+        "{label:<30} {mb:>6.1} MB  wall: best {:>5.0} MB/s, median {:>5.0} MB/s ({:>6.1} ms)  \
          CPU: best {:>5.0} MB/s, median {:>5.0} MB/s",
         mb / wall[0],
         mb / wall[wall.len() / 2],
+        1e3 * wall[wall.len() / 2],
         mb / cpu[0],
         mb / cpu[cpu.len() / 2],
     );
@@ -206,6 +210,28 @@ fn main() {
         }));
     }
     report("AtomicFile (fsync + rename)", bytes, &timings);
+
+    let gltf = GltfOptions::default();
+    let mut timings = Vec::new();
+    let mut bytes = 0;
+    for _ in 0..runs {
+        let mut counter = Counter(0);
+        timings.push(time(|| {
+            write_glb(&mut counter, Some(&water), Some(&model), &gltf).unwrap()
+        }));
+        bytes = counter.0;
+    }
+    report("glTF: sink", bytes, &timings);
+    let glb = dir.path().join("bench.glb");
+    let mut timings = Vec::new();
+    for _ in 0..runs {
+        timings.push(time(|| {
+            let mut file = AtomicFile::create(&glb).unwrap();
+            write_glb(&mut file, Some(&water), Some(&model), &gltf).unwrap();
+            file.commit().unwrap();
+        }));
+    }
+    report("glTF: AtomicFile", bytes, &timings);
 
     if let (Some(before), Some(after)) = (peak_before, peak_kib()) {
         println!(

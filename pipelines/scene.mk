@@ -22,13 +22,15 @@ GRID := $(OUT)/model.grid
 FRAMES := $(OUT)/frames
 SURFACES := $(OUT)/surfaces
 DAE := $(OUT)/dae
+GLB := $(OUT)/glb
 
-.PHONY: all grid frames surfaces dae
+.PHONY: all grid frames surfaces dae glb
 all: dae
 grid: $(GRID)
 frames: $(FRAMES)/.complete
 surfaces: $(SURFACES)/.complete
 dae: $(DAE)/.complete
+glb: $(GLB)/.complete
 
 $(GRID): $(MESH) $(GRID_PARAMS)
 	@mkdir -p $(OUT)
@@ -52,4 +54,12 @@ $(DAE)/.complete: $(SURFACES)/.complete $(MESH)
 	@rm -f $@
 	$(BIN)/export --frames $(SURFACES) --model $(MESH) --model-up-axis $(MESH_UP_AXIS) \
 	  --model-scale $(MESH_SCALE) -o $(DAE)
+	@touch $@
+
+# glTF 2.0 binaries of the same surfaces (`make ... glb`; not part of `all`: COLLADA is the
+# default export).
+$(GLB)/.complete: $(SURFACES)/.complete $(MESH)
+	@rm -f $@
+	$(BIN)/export --frames $(SURFACES) --model $(MESH) --model-up-axis $(MESH_UP_AXIS) \
+	  --model-scale $(MESH_SCALE) --format gltf -o $(GLB)
 	@touch $@

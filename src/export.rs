@@ -1,15 +1,18 @@
 //! The `export` stage: water surfaces (PLY) and the model (OBJ) into COLLADA documents for
-//! Blender and 3ds Max (METHOD.md section 4, last point).
+//! Blender and 3ds Max (METHOD.md section 4, last point), or glTF 2.0 binaries (`.glb`) for
+//! engines and web viewers.
 //!
-//! Why it exists: the writer in [`crate::collada`] knows the format; this module knows the
-//! stage: the model is loaded once (OBJ, rotated into the Z-up world like everywhere else) and
-//! given area-weighted vertex normals, each surface is read, and each document is written
-//! atomically, `frame_NNNNNN.dae` per `surface_NNNNNN.ply` for a mesh-sequence import, or one
-//! file. An empty water mesh is allowed (the document then holds the model alone).
+//! Why it exists: the writers in [`crate::collada`] and [`crate::gltf`] know the formats; this
+//! module knows the stage: the model is loaded once (OBJ, rotated into the Z-up world like
+//! everywhere else) and given area-weighted vertex normals, each surface is read, and each
+//! document is written atomically, `frame_NNNNNN.dae` (or `.glb`) per `surface_NNNNNN.ply` for
+//! a mesh-sequence import, or one file. An empty water mesh is allowed (the document then holds
+//! the model alone).
 
 use crate::atomic_file::{is_stdio, write_atomically};
 use crate::cli::{Classify, ExitKind};
 use crate::collada::{surface_from_model, write_collada, ColladaError, ColladaOptions};
+use crate::gltf::{write_glb, GltfError, GltfOptions};
 use crate::mesh::{load_model, MeshError, ObjOptions};
 use crate::ply::{self, PlyError};
 use crate::progress::Progress;
@@ -25,8 +28,27 @@ pub struct ExportConfig {
     pub model: Option<(PathBuf, ObjOptions)>,
     /// A `.dae` file (or `-`) for one surface; a directory for a sequence.
     pub output: PathBuf,
-    pub collada: ColladaOptions,
+    pub format: ExportFormat,
     pub quiet: bool,
+}
+
+/// The file format written, with its options.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExportFormat {
+    /// COLLADA 1.4.1 (`.dae`), the default.
+    Collada(ColladaOptions),
+    /// glTF 2.0 binary (`.glb`).
+    Gltf(GltfOptions),
+}
+
+impl ExportFormat {
+    /// The file name extension of its documents.
+    pub fn extension(&self) -> &'static str {
+        match self {
+            ExportFormat::Collada(_) => "dae",
+            ExportFormat::Gltf(_) => "glb",
+        }
+    }
 }
 
 /// What to export.
@@ -78,6 +100,12 @@ pub enum ExportError {
         #[source]
         source: ColladaError,
     },
+    #[error("{}", path.display())]
+    Gltf {
+        path: PathBuf,
+        #[source]
+        source: GltfError,
+    },
     #[error("{}: no surface_NNNNNN.ply files (made by `reconstruct ... -o DIR`)", path.display())]
     EmptySequence { path: PathBuf },
     #[error("{}: a sequence needs a directory as output", path.display())]
@@ -97,6 +125,7 @@ impl Classify for ExportError {
             ExportError::ModelNormals { source, .. } | ExportError::Collada { source, .. } => {
                 source.exit_kind()
             }
+            ExportError::Gltf { source, .. } => source.exit_kind(),
             ExportError::Ply(e) => e.exit_kind(),
             ExportError::Io { source, .. } => source.exit_kind(),
             ExportError::EmptySequence { .. } | ExportError::OutputNotDirectory { .. } => {
@@ -114,9 +143,9 @@ fn surface_frame(name: &str) -> Option<u32> {
         .flatten()
 }
 
-/// The document name for frame `frame` of a sequence.
-pub fn document_file_name(frame: u32) -> String {
-    format!("frame_{frame:06}.dae")
+/// The document name for frame `frame` of a sequence, with the format's `extension`.
+pub fn document_file_name(frame: u32, extension: &str) -> String {
+    format!("frame_{frame:06}.{extension}")
 }
 
 /// Runs the export.
@@ -137,7 +166,7 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
     };
     let jobs: Vec<(Option<PathBuf>, PathBuf)> = match &config.input {
         ExportInput::Surface(surface) => vec![(surface.clone(), config.output.clone())],
-        ExportInput::Sequence(dir) => sequence(dir, &config.output)?,
+        ExportInput::Sequence(dir) => sequence(dir, &config.output, config.format.extension())?,
     };
     // A sequence is checked whole before anything is written (a malformed surface fails the
     // run cleanly), then read again one surface at a time as it is written, so memory holds one
@@ -166,14 +195,22 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
             Some(water) => water,
             None => input.as_deref().map(ply::read_ply).transpose()?,
         };
-        let collada_error = |source| ExportError::Collada {
-            path: target.clone(),
-            source,
-        };
-        write_atomically(target, |file| {
-            write_collada(file, water.as_ref(), model.as_ref(), &config.collada)
-        })
-        .map_err(collada_error)?;
+        match &config.format {
+            ExportFormat::Collada(options) => write_atomically(target, |file| {
+                write_collada(file, water.as_ref(), model.as_ref(), options)
+            })
+            .map_err(|source| ExportError::Collada {
+                path: target.clone(),
+                source,
+            })?,
+            ExportFormat::Gltf(options) => write_atomically(target, |file| {
+                write_glb(file, water.as_ref(), model.as_ref(), options)
+            })
+            .map_err(|source| ExportError::Gltf {
+                path: target.clone(),
+                source,
+            })?,
+        }
         summary.documents += 1;
         summary.triangles += water.as_ref().map_or(0, |w| w.triangles.len());
         if !is_stdio(target) {
@@ -187,7 +224,11 @@ pub fn run(config: &ExportConfig) -> Result<ExportSummary, ExportError> {
 }
 
 /// The (surface, document) pairs of a sequence directory, in frame order.
-fn sequence(dir: &Path, output: &Path) -> Result<Vec<(Option<PathBuf>, PathBuf)>, ExportError> {
+fn sequence(
+    dir: &Path,
+    output: &Path,
+    extension: &str,
+) -> Result<Vec<(Option<PathBuf>, PathBuf)>, ExportError> {
     if is_stdio(output) || output.is_file() {
         return Err(ExportError::OutputNotDirectory {
             path: output.to_path_buf(),
@@ -215,6 +256,11 @@ fn sequence(dir: &Path, output: &Path) -> Result<Vec<(Option<PathBuf>, PathBuf)>
     frames.sort();
     Ok(frames
         .into_iter()
-        .map(|(frame, path)| (Some(path), output.join(document_file_name(frame))))
+        .map(|(frame, path)| {
+            (
+                Some(path),
+                output.join(document_file_name(frame, extension)),
+            )
+        })
         .collect())
 }

@@ -20,6 +20,7 @@ pub mod export;
 pub mod frames;
 pub mod gauges;
 pub mod geometry;
+pub mod gltf;
 pub mod kernels;
 pub mod marching_cubes;
 pub mod memory;

@@ -431,20 +431,7 @@ fn blender_imports_both_up_axes() {
             assert_eq!(object["material"], object["name"], "{up_axis}");
             assert_eq!(object["alpha"].as_f64().unwrap() as f32, alpha, "{up_axis}");
             assert_eq!(object["custom_normals"], true, "{up_axis}");
-            // Blender applies <up_axis> with an f32 rotation matrix: a Y-up file lands back in
-            // Z up with errors of cos(90°) in f32 (~4e-8) times coordinates up to 10 m, so
-            // 1e-5 m is ample and still far below any visible offset.
-            let world = object["world"].as_array().unwrap();
-            assert_eq!(world.len(), mesh.positions.len());
-            for (seen, written) in world.iter().zip(&mesh.positions) {
-                for axis in 0..3 {
-                    let component = seen[axis].as_f64().unwrap();
-                    assert!(
-                        (component - written[axis] as f64).abs() < 1e-5,
-                        "{up_axis}: blender put {written:?} at {seen}"
-                    );
-                }
-            }
+            common::assert_blender_world(object, mesh, &up_axis.to_string());
         }
     }
 }

@@ -19,31 +19,10 @@ use floodsph::collada::UpAxis;
 use floodsph::ply::{read_ply, write_ply};
 use floodsph::surface_mesh::SurfaceMesh;
 use std::process::{Command, Stdio};
-use tank::TankRun;
 
 const EXPORT: &str = env!("CARGO_BIN_EXE_export");
 const RECONSTRUCT: &str = env!("CARGO_BIN_EXE_reconstruct");
 const PINNED: &str = "2026-01-31T12:00:00Z";
-
-/// The tank run and its surfaces in `surfaces/`.
-fn surfaces(sb: &Sandbox) -> TankRun {
-    let run = tank::tank_run(sb, 0.04);
-    sb.run(
-        RECONSTRUCT,
-        &[
-            run.frames.to_str().unwrap(),
-            "--all",
-            "--grid",
-            run.grid.to_str().unwrap(),
-            "-o",
-            "surfaces",
-            "-q",
-        ],
-        None,
-    )
-    .ok();
-    run
-}
 
 fn export(sb: &Sandbox, args: &[&str]) -> Run {
     let mut all = args.to_vec();
@@ -66,7 +45,7 @@ fn refused(run: &Run, needles: &[&str]) -> String {
 #[test]
 fn bad_input_is_refused_with_one_line_and_no_partial_document() {
     let sb = Sandbox::new();
-    let run = surfaces(&sb);
+    let run = tank::tank_surfaces(&sb);
     let model = run.mesh.to_str().unwrap();
     let good = "surfaces/surface_000002.ply";
 
@@ -169,7 +148,7 @@ fn an_empty_surface_exports_the_model_alone() {
 #[test]
 fn a_sequence_gives_one_valid_document_per_surface() {
     let sb = Sandbox::new();
-    let run = surfaces(&sb);
+    let run = tank::tank_surfaces(&sb);
     let out = export(
         &sb,
         &[
@@ -206,7 +185,7 @@ fn a_sequence_gives_one_valid_document_per_surface() {
 #[test]
 fn stdin_pipe_pinned_date_and_up_axis() {
     let sb = Sandbox::new();
-    let run = surfaces(&sb);
+    let run = tank::tank_surfaces(&sb);
     let model = run.mesh.to_str().unwrap();
     let frame = run.frames.join("frame_000002.parquet");
     // `reconstruct FRAME --grid G -o - | export - --model box.obj -o f.dae`

@@ -329,7 +329,7 @@ fn validate_options(options: &ColladaOptions) -> Result<(), ColladaError> {
 }
 
 /// Checks what a reader would choke on: indices in range, finite values, one normal per vertex.
-fn validate_mesh(role: MeshRole, mesh: &SurfaceMesh) -> Result<(), ColladaError> {
+pub(crate) fn validate_mesh(role: MeshRole, mesh: &SurfaceMesh) -> Result<(), ColladaError> {
     let vertex_count = mesh.positions.len();
     if vertex_count as u64 > u32::MAX as u64 + 1 {
         return Err(ColladaError::TooManyVertices {

@@ -161,17 +161,8 @@ pub fn pycollada_report(path: &Path) -> Value {
     report.unwrap_or_else(|| panic!("pycollada failed:\n{}", verdict.output))
 }
 
-/// The model as `export` puts it in a document: the OBJ loaded into the Z-up world (`up_axis`:
-/// the file's, as `--model-up-axis`), with area-weighted vertex normals.
-pub fn model_as_exported(obj: &Path, up_axis: floodsph::mesh::UpAxis) -> SurfaceMesh {
-    let options = floodsph::mesh::ObjOptions {
-        scale: 1.0,
-        up_axis,
-    };
-    let loaded = floodsph::mesh::load_obj(obj, &options).expect("loading the model");
-    floodsph::collada::surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles)
-        .expect("model normals")
-}
+#[allow(unused_imports)]
+pub use crate::common::model_as_exported;
 
 /// Asserts that every tool accepts `dae`, a document `export` wrote from `water` (read from its
 /// PLY; empty: the model alone) and `model`, and finds exactly those meshes in it.

@@ -341,3 +341,40 @@ pub fn settled_surface(frames: &[&floodsph::frames::FrameData], s: f64) -> f64 {
         / frames.len() as f64
         + 0.5 * s
 }
+
+/// The model as `export` puts it in a document: the OBJ loaded into the Z-up world (`up_axis`:
+/// the file's, as `--model-up-axis`), with area-weighted vertex normals.
+pub fn model_as_exported(
+    obj: &Path,
+    up_axis: floodsph::mesh::UpAxis,
+) -> floodsph::surface_mesh::SurfaceMesh {
+    let options = floodsph::mesh::ObjOptions {
+        scale: 1.0,
+        up_axis,
+    };
+    let loaded = floodsph::mesh::load_obj(obj, &options).expect("loading the model");
+    floodsph::collada::surface_from_model(&loaded.mesh.vertices, &loaded.mesh.triangles)
+        .expect("model normals")
+}
+
+/// Asserts that Blender's report of an imported object (`world`: its vertices in world space,
+/// tests/collada/blender_import.py) puts every vertex of `mesh` where the file had it, to
+/// 1e-5 m: Blender applies a file's up axis with an f32 rotation, whose errors of cos(90°) in
+/// f32 (~4e-8) times coordinates up to 10 m stay below that, far below any visible offset.
+pub fn assert_blender_world(
+    object: &serde_json::Value,
+    mesh: &floodsph::surface_mesh::SurfaceMesh,
+    what: &str,
+) {
+    let world = object["world"].as_array().unwrap();
+    assert_eq!(world.len(), mesh.positions.len(), "{what}");
+    for (seen, written) in world.iter().zip(&mesh.positions) {
+        for axis in 0..3 {
+            let component = seen[axis].as_f64().unwrap();
+            assert!(
+                (component - written[axis] as f64).abs() < 1e-5,
+                "{what}: blender put {written:?} at {seen}"
+            );
+        }
+    }
+}

@@ -93,3 +93,23 @@ pub fn tank_run(sb: &Sandbox, band: f64) -> TankRun {
         frames,
     }
 }
+
+/// [`tank_run`] (band 0.04 m) and its surfaces in `surfaces/` (`reconstruct --all`).
+pub fn tank_surfaces(sb: &Sandbox) -> TankRun {
+    let run = tank_run(sb, 0.04);
+    sb.run(
+        env!("CARGO_BIN_EXE_reconstruct"),
+        &[
+            run.frames.to_str().unwrap(),
+            "--all",
+            "--grid",
+            run.grid.to_str().unwrap(),
+            "-o",
+            "surfaces",
+            "-q",
+        ],
+        None,
+    )
+    .ok();
+    run
+}
