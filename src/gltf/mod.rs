@@ -10,7 +10,7 @@
 //! copy of a mesh), so memory stays flat whatever the mesh size; the bytes depend only on the
 //! inputs.
 //!
-//! Format choices (docs/formats.md explains them for users):
+//! Format choices (docs/gltf.md explains them for users):
 //! - glTF is Y-up and in metres (specification 3.4): the world's Z-up point `(x, y, z)` is
 //!   written `(x, z, −y)`, a proper rotation, so windings and outward normals stay right;
 //! - `min`/`max` of every POSITION accessor are those of the f32 values written (the
@@ -33,7 +33,8 @@ use std::io::{self, Write};
 const MAGIC: u32 = 0x4654_6C67;
 const CHUNK_JSON: u32 = 0x4E4F_534A;
 const CHUNK_BIN: u32 = 0x004E_4942;
-/// Vertices converted per write of the binary chunk (24 bytes each: ~96 KB pieces).
+/// Values (vertices or triangles, 12 bytes each) converted per write of the binary chunk: ~48 KB
+/// pieces.
 const PIECE: usize = 4096;
 
 /// Why a GLB file could not be written.
