@@ -67,11 +67,12 @@ demo: build
 	@echo "      make venv && .venv/bin/python examples/pandas/flood_analysis.py out/city/frames out/city/plots"
 	@echo "      Blender: File > Import > Collada (.dae), pick e.g. out/city/dae/frame_000030.dae;"
 	@echo "      or headless: make preview"
-	@echo "      In a browser: make viewer, then python3 -m http.server -d out/city/viewer"
-	@echo "      and open http://localhost:8000/ (glTF frames: out/city/glb/)"
+	@echo "      In a browser: make viewer, then open out/city/viewer/index.html"
+	@echo "      (or serve it: python3 -m http.server -d out/city/viewer)"
 
 # The flood in a browser: the demo's surfaces as glTF (out/city/glb/) and a static page that
-# plays them (out/city/viewer/: three.js copied beside it, so it needs no network).
+# plays them (out/city/viewer/: three.js bundled beside it, so it needs no network; it opens
+# from disk or from any static server).
 viewer: build node-deps
 	$(MAKE) --no-print-directory -f pipelines/city.mk glb
 	python3 tools/viewer/build.py out/city/viewer out/city/glb scenes/city/flood.toml

@@ -265,7 +265,8 @@ impl Drop for StaticServer {
 
 /// The viewer page (tools/viewer, assembled by its build.py as `make viewer` does) on the tank
 /// run's frames, in Debian's headless Chromium driven by playwright-core
-/// (tools/viewer_check.mjs): no console error; with the water hidden no water-coloured pixel;
+/// (tools/viewer_check.mjs), served by a local static server and opened from disk (file://):
+/// no console error; with the water hidden no water-coloured pixel;
 /// on the first and the last frame, water pixels, all inside the box the frame's water mesh
 /// projects to (the page computes it with its camera). The frame rates are printed.
 #[test]
@@ -285,23 +286,40 @@ fn the_viewer_shows_the_water_where_the_frame_puts_it() {
     run_command(command, None).ok();
     let server = StaticServer::start(&sb.path("viewer"));
     let last = tank::FRAMES.len() - 1;
-    let mut command = Command::new("node");
-    command
-        .arg(repo().join("tools/viewer_check.mjs"))
-        .arg(format!("http://127.0.0.1:{}/", server.port))
-        .arg(sb.path("viewer.png"))
-        .args(["0".to_string(), last.to_string()]);
-    let report: Value = serde_json::from_str(&run_command(command, None).ok()).unwrap();
-    eprintln!("{report}");
-    assert_eq!(report["errors"], serde_json::json!([]), "console errors");
-    assert_eq!(report["frames"], tank::FRAMES.len());
-    assert_eq!(report["hidden"]["inside"], 0);
-    assert_eq!(report["hidden"]["outside"], 0, "water pixels without water");
-    for shown in report["shown"].as_array().unwrap() {
-        // A few hundred pixels at least: the tank's water covers a good part of a 960 × 540
-        // view; none outside its projected box (2 px margin for antialiasing).
-        assert!(shown["pixels"]["inside"].as_u64().unwrap() > 500, "{shown}");
-        assert_eq!(shown["pixels"]["outside"], 0, "{shown}");
+    // From the static server, then opened from disk (file://): the same checks.
+    let page = sb.path("viewer").join("index.html");
+    for url in [
+        format!("http://127.0.0.1:{}/", server.port),
+        format!("file://{}", page.display()),
+    ] {
+        let mut command = Command::new("node");
+        command
+            .arg(repo().join("tools/viewer_check.mjs"))
+            .arg(&url)
+            .arg(sb.path("viewer.png"))
+            .args(["0".to_string(), last.to_string()]);
+        let report: Value = serde_json::from_str(&run_command(command, None).ok()).unwrap();
+        eprintln!("{url}: {report}");
+        assert_eq!(
+            report["errors"],
+            serde_json::json!([]),
+            "{url}: console errors"
+        );
+        assert_eq!(report["frames"], tank::FRAMES.len());
+        assert_eq!(report["hidden"]["inside"], 0);
+        assert_eq!(
+            report["hidden"]["outside"], 0,
+            "{url}: water pixels without water"
+        );
+        for shown in report["shown"].as_array().unwrap() {
+            // A few hundred pixels at least: the tank's water covers a good part of a
+            // 960 × 540 view; none outside its projected box (2 px margin for antialiasing).
+            assert!(
+                shown["pixels"]["inside"].as_u64().unwrap() > 500,
+                "{url}: {shown}"
+            );
+            assert_eq!(shown["pixels"]["outside"], 0, "{url}: {shown}");
+        }
     }
     assert!(sb.path("viewer.png").exists());
 }

@@ -23,7 +23,8 @@ const sizes = [];
 page.on('response', async (r) => {
   if (r.url().endsWith('.glb')) sizes.push((await r.body()).length);
 });
-await page.goto(url);
+// Not until `load`: from disk, the frames' script tags added in the background would hold it.
+await page.goto(url, { waitUntil: 'domcontentloaded' });
 await page.waitForFunction(() => window.viewer && window.viewer.ready, null, { timeout: 60000 });
 
 // Water-coloured pixels of the canvas (blue well above red and above green), inside `box` and
