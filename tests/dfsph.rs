@@ -15,8 +15,7 @@
 mod common;
 
 use common::{data, read_frames, same_bytes, tank_grid_with_volume_map, Sandbox};
-use floodsph::frames::{frame_path, list_frames, FrameData};
-use floodsph::geometry::Vec3;
+use floodsph::frames::FrameData;
 use floodsph::scene::Scene;
 use floodsph::simulation::setup;
 
@@ -169,24 +168,7 @@ fn dam_break(bounds: bool) {
     assert_eq!(all.len(), 51);
     let (mut mean_sum, mut peak) = (0.0, 0.0f64);
     for frame in &all {
-        let points: Vec<Vec3> = frame
-            .position
-            .iter()
-            .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-            .collect();
-        assert_eq!(points.len(), 250, "frame {}: particles lost", frame.frame);
-        // Tolerance: the f32 rounding of a stored position (4 ulp of its largest coordinate).
-        let behind = points
-            .iter()
-            .filter(|p| {
-                obstacle.grid.query(p).is_some_and(|q| {
-                    obstacle.side.fluid_distance(q.signed_distance)
-                        < -4.0 * f32::EPSILON as f64 * p.amax().max(1.0)
-                })
-            })
-            .count();
-        assert_eq!(behind, 0, "frame {}: {behind} behind a wall", frame.frame);
-        assert_eq!(setup::count_inside(&obstacle, &points).unwrap(), 0);
+        common::assert_frame_in_model(&obstacle, frame, 250);
         let (mean, max) = compression(frame);
         mean_sum += mean;
         peak = peak.max(max);
@@ -201,15 +183,7 @@ fn dam_break(bounds: bool) {
         assert!(mean <= 1e-3, "mean density error {mean}");
         assert!(peak <= 1e-2, "peak density error {peak}");
     }
-    for f in list_frames(sb.path("one")).unwrap() {
-        assert!(
-            same_bytes(
-                &frame_path(&sb.path("one"), f),
-                &frame_path(&sb.path("two"), f)
-            ),
-            "frame {f} differs between 1 and 2 threads"
-        );
-    }
+    common::assert_same_frames(&sb.path("one"), &sb.path("two"));
     for name in ["_loads.parquet", "_checkpoint.bin"] {
         assert!(
             same_bytes(&sb.path("one").join(name), &sb.path("two").join(name)),

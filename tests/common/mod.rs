@@ -378,3 +378,53 @@ pub fn assert_blender_world(
         }
     }
 }
+
+/// Asserts that `frame` still holds `particles` particles and that none is behind a wall of
+/// `obstacle` (the grid's signed distance) or inside the model (the driver's ray test).
+/// Tolerance: the f32 rounding of a stored position (4 ulp of its largest coordinate).
+pub fn assert_frame_in_model(
+    obstacle: &floodsph::simulation::setup::Obstacle,
+    frame: &floodsph::frames::FrameData,
+    particles: usize,
+) {
+    use floodsph::geometry::Vec3;
+    let points: Vec<Vec3> = frame
+        .position
+        .iter()
+        .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        .collect();
+    assert_eq!(
+        points.len(),
+        particles,
+        "frame {}: particles lost",
+        frame.frame
+    );
+    let behind = points
+        .iter()
+        .filter(|p| {
+            obstacle.grid.query(p).is_some_and(|q| {
+                obstacle.side.fluid_distance(q.signed_distance)
+                    < -4.0 * f32::EPSILON as f64 * p.amax().max(1.0)
+            })
+        })
+        .count();
+    assert_eq!(behind, 0, "frame {}: {behind} behind a wall", frame.frame);
+    assert_eq!(
+        floodsph::simulation::setup::count_inside(obstacle, &points).unwrap(),
+        0
+    );
+}
+
+/// Asserts that every frame of the frames directory `one` has the same bytes in `two` (a run
+/// at 1 thread against one at 2).
+pub fn assert_same_frames(one: &Path, two: &Path) {
+    for f in floodsph::frames::list_frames(one).unwrap() {
+        assert!(
+            same_bytes(
+                &floodsph::frames::frame_path(one, f),
+                &floodsph::frames::frame_path(two, f)
+            ),
+            "frame {f} differs between 1 and 2 threads"
+        );
+    }
+}
