@@ -162,14 +162,13 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         table,
     );
     section.text(
-        "The README's aim for this cube, about 1 ms per search, is not reached: cell indexing tests \
-         each pair once (half the 27-cell stencil) in parallel chunks, but the transpose that \
-         gives every particle its earlier neighbours is one sequential pass, and a search builds \
-         the lists from scratch. The minimum \
-         is the least disturbed figure on a shared machine. At high pair ratios almost every pair is a \
-         candidate: the hash and grid methods, which test each pair from both sides, then cost \
-         about as much as all pairs, and cell indexing, which tests each pair once, about half \
-         of that or less.",
+        "The README's aim for this cube, about 1 ms per search, is not reached: a search builds \
+         the lists from scratch (keys, radix sort, the cells' rows of neighbour cells, the pair \
+         tests). Cell indexing tests the pairs of the 27 cells from both sides, four candidates \
+         at a time in SIMD lanes over the sorted positions; the hash and grid methods test them \
+         one at a time, so at high pair ratios, where almost every pair is a candidate, they cost \
+         about as much as all pairs. The minimum is the least disturbed figure on a shared \
+         machine.",
     );
     section.headline(
         "Fig 2, side 15 (15 000 particles): cell-index search, median (aim ~1 ms)",

@@ -196,7 +196,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         "Against peers (README, Speed): SPlisHSPlasH 1.13 M, DualSPHysics (CPU) 0.35 M, PySPH \
          0.23 M particle-steps per second, as the README quotes them; the README's \
          aim of 5 M particle-steps per second at 100 k particles is not reached (the neighbour \
-         lists are rebuilt every step and their transpose is sequential).",
+         lists are rebuilt every step, and the force pass gathers each neighbour's f64 state).",
     );
     let near = points
         .iter()

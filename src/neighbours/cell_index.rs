@@ -6,18 +6,23 @@
 //! (`radix_sort.rs`) orders particles by cell (z, then y, then x) and, within a cell, by index:
 //! since `n` is inside the key, the sorted keys *are* the new particle order.
 //!
-//! Non-empty cells: choice made here, a sorted cell list searched by binary search instead of
-//! the paper's hash table. The sorted keys hand us the list of non-empty cells in ascending code
-//! for free, and because `x` is the least significant coordinate the three cells
-//! `(i−1..=i+1, j, k)` are consecutive codes, so their particles form one contiguous range of the
-//! sorted order: each cell's 27 neighbour cells are 9 contiguous ranges, found once per cell (not
-//! per particle) with two binary searches each.
+//! Non-empty cells: choice made here, a sorted cell list instead of the paper's hash table.
+//! The sorted keys hand us the list of non-empty cells in ascending code for free, and because
+//! `x` is the least significant coordinate the three cells `(i−1..=i+1, j, k)` are consecutive
+//! codes, so their particles form one contiguous range of the sorted order: each cell's 27
+//! neighbour cells are 9 contiguous ranges ("rows"), found once per cell. A row's first and
+//! last cells grow with the cell's code, so they are found by one binary search per chunk of
+//! cells and then by walking forward (the binary search per cell and row cost a quarter of a
+//! Fig 2 search at side 15).
 //!
-//! Each pair is tested once (half stencil): a particle scans only the candidates after it in
-//! the sorted order (the rest of its own row and the rows `(j + 1, k)`, `(·, k + 1)`, all in
-//! ascending index), skipping a corner row whose nearest edge is farther than `h`; a
-//! sequential transpose then gives every particle its earlier neighbours, in ascending order,
-//! and the full list is earlier ++ later: ascending without any sort.
+//! Each particle scans its 9 rows on its own (the whole stencil: every pair is tested from both
+//! sides), skipping a corner row whose nearest edge is farther than `h`, in parallel chunks; the
+//! rows come in ascending order, so its list is ascending without a sort. The test runs four
+//! candidates at a time in SIMD lanes over the sorted positions stored one array per axis
+//! (`write_within_lanes`). Measured (`cargo bench --bench neighbours`, Fig 2's 15 000 random
+//! particles, 2 threads): against the former half stencil (each pair tested once, then a
+//! sequential transpose for the earlier neighbours), 145 ms against 434 ms at side 2 and
+//! 1.8 ms against 4.1 ms at side 15; the transpose's two extra half lists are gone as well.
 //!
 //! What it does not do: move the caller's particles. It keeps a sorted copy of the positions;
 //! the solver applies [`CellIndex::order`] to its particles (`Particles::permute`), after which
@@ -25,15 +30,24 @@
 //! identity.
 
 use super::radix_sort::RadixSorter;
-use super::{bits_above, write_within, CellGrid, NeighbourError, NeighbourLists};
+use super::{
+    bits_above, write_within_lanes, CellGrid, NeighbourError, NeighbourLists, LANE_PADDING,
+};
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
-/// 5 contiguous particle ranges `(start, end)` of the sorted order: the half of a cell's 27
-/// neighbour cells that comes after it, rows of cells `(i−1..=i+1, j + dj, k + dk)` for
-/// `(dj, dk)` = (0, 0) (from the cell itself on), (1, 0), (−1, 1), (0, 1), (1, 1); empty
-/// beyond the grid.
-type CellRows = [(u32, u32); 5];
+/// Rows of neighbour cells: `(dj, dk)` in {−1, 0, 1}².
+const ROWS: usize = 9;
+
+/// Non-empty cells per parallel task of [`CellIndex::neighbour_rows`].
+const ROW_CHUNK: usize = 512;
+
+/// The row of the cell itself, `(dj, dk) = (0, 0)`.
+const OWN_ROW: usize = 4;
+
+/// 9 contiguous particle ranges `(start, end)` of the sorted order: a cell's 27 neighbour
+/// cells as rows of cells `(i−1..=i+1, j + dj, k + dk)` (see [`CellIndex::neighbour_rows`]).
+type CellRows = [(u32, u32); ROWS];
 
 pub(crate) struct CellIndex {
     grid: CellGrid,
@@ -46,7 +60,11 @@ pub(crate) struct CellIndex {
     sorter: RadixSorter,
     order: Vec<u32>,
     identity: bool,
-    sorted_positions: Vec<Vec3>,
+    /// The positions in the sorted order, one array per axis (for the lanes of
+    /// [`write_within_lanes`]).
+    sorted_x: Vec<f64>,
+    sorted_y: Vec<f64>,
+    sorted_z: Vec<f64>,
     /// Codes `i + 2^J j + 2^(J+K) k` of the non-empty cells, ascending.
     cell_codes: Vec<u64>,
     /// `cell_start[c]..cell_start[c + 1]`: the sorted particles of cell `c`.
@@ -54,13 +72,6 @@ pub(crate) struct CellIndex {
     /// The non-empty cell of each sorted particle.
     cell_of: Vec<u32>,
     cell_rows: Vec<CellRows>,
-    /// Neighbours after each particle in the sorted order (the half stencil).
-    upper: NeighbourLists,
-    /// The transpose of `upper`: `lower[lower_start[q]..lower_start[q + 1]]` are q's earlier
-    /// neighbours, ascending.
-    lower: Vec<u32>,
-    lower_start: Vec<u32>,
-    lower_cursor: Vec<u32>,
 }
 
 impl CellIndex {
@@ -76,15 +87,13 @@ impl CellIndex {
             sorter: RadixSorter::default(),
             order: Vec::new(),
             identity: true,
-            sorted_positions: Vec::new(),
+            sorted_x: Vec::new(),
+            sorted_y: Vec::new(),
+            sorted_z: Vec::new(),
             cell_codes: Vec::new(),
             cell_start: Vec::new(),
             cell_of: Vec::new(),
             cell_rows: Vec::new(),
-            upper: NeighbourLists::default(),
-            lower: Vec::new(),
-            lower_start: Vec::new(),
-            lower_cursor: Vec::new(),
         }
     }
 
@@ -152,11 +161,15 @@ impl CellIndex {
         self.order
             .extend(self.keys.iter().map(|&k| (k & mask) as u32));
         self.identity = self.order.iter().enumerate().all(|(i, &o)| i as u32 == o);
-        if !self.identity {
-            self.sorted_positions.clear();
-            let order = &self.order;
-            self.sorted_positions
-                .extend(order.iter().map(|&o| positions[o as usize]));
+        let order = &self.order;
+        for (a, axis) in [&mut self.sorted_x, &mut self.sorted_y, &mut self.sorted_z]
+            .into_iter()
+            .enumerate()
+        {
+            axis.clear();
+            axis.extend(order.iter().map(|&o| positions[o as usize][a]));
+            // Far from any particle: the lanes past the last one never pass the test.
+            axis.extend([f64::INFINITY; LANE_PADDING]);
         }
 
         // Runs of equal cell code in the sorted keys are the non-empty cells.
@@ -175,132 +188,107 @@ impl CellIndex {
         }
         self.cell_start.push(n as u32);
 
-        self.cell_rows.resize(self.cell_codes.len(), [(0, 0); 5]);
+        self.cell_rows.resize(self.cell_codes.len(), [(0, 0); ROWS]);
         let mut rows = std::mem::take(&mut self.cell_rows);
         let this = &*self;
-        rows.par_iter_mut()
-            .zip(this.cell_codes.par_iter())
+        rows.par_chunks_mut(ROW_CHUNK)
             .enumerate()
-            .for_each(|(cell, (rows, &code))| *rows = this.neighbour_rows(cell, code));
+            .for_each(|(c, rows)| this.neighbour_rows(c * ROW_CHUNK, rows));
         self.cell_rows = rows;
 
-        let sorted: &[Vec3] = if self.identity {
-            positions
-        } else {
-            &self.sorted_positions
-        };
+        let sorted = (&self.sorted_x[..], &self.sorted_y[..], &self.sorted_z[..]);
         let h2 = self.grid.support_radius_sq;
         let cell_of = &self.cell_of;
         let cell_rows = &self.cell_rows;
         let grid = &self.grid;
         let h = 1.0 / grid.inverse_cell;
-        // Half the stencil: only neighbours after p in the sorted order. Rows 0..4 (k − 1, and
-        // j − 1 at k) hold only cells of lower code, hence only earlier particles; the own row
-        // is scanned from p + 1. The earlier neighbours come from the transpose below, so each
-        // pair is tested once.
-        let upper = &mut self.upper;
-        upper.fill(n, |p, chunk| {
-            let x = sorted[p];
-            // Distances from x to the faces of its cell across y and z: a corner row
-            // (j ± 1, k + 1) whose nearest edge is farther than h holds no neighbour.
+        // The whole stencil, each particle on its own: the 9 rows in ascending order, so the
+        // list comes out ascending; p itself is cut out of its own row.
+        lists.fill(n, |p, chunk| {
+            let x = Vec3::new(sorted.0[p], sorted.1[p], sorted.2[p]);
+            // Distances from x to the faces of its cell across y and z: a row (j ± 1, k ± 1)
+            // whose nearest edge is farther than h holds no neighbour.
             let fy = (x.y - grid.origin.y) * grid.inverse_cell;
             let fz = (x.z - grid.origin.z) * grid.inverse_cell;
             let (ly, lz) = ((fy - fy.floor()) * h, (fz - fz.floor()) * h);
             let gaps_y = [ly * ly, 0.0, (h - ly) * (h - ly)];
             let gaps_z = [lz * lz, 0.0, (h - lz) * (h - lz)];
             let rows = &cell_rows[cell_of[p] as usize];
-            // The rows worth scanning, then one resize of the output for all their candidates.
-            let mut active = [(0u32, 0u32); 5];
+            // The ranges worth scanning, then one resize of the output for all their candidates.
+            let mut active = [(0u32, 0u32); ROWS + 1];
             let (mut count, mut total) = (0, 0);
-            // (dj, dk) + 1 of the rows, as indices into the gaps.
-            const OFFSETS: [(usize, usize); 5] = [(1, 1), (2, 1), (0, 2), (1, 2), (2, 2)];
+            let p32 = p as u32;
             for (r, &(start, end)) in rows.iter().enumerate() {
-                let start = if r == 0 { p as u32 + 1 } else { start };
-                let (dj, dk) = OFFSETS[r];
-                if start < end && gaps_z[dk] + gaps_y[dj] < h2 {
-                    active[count] = (start, end);
-                    count += 1;
-                    total += (end - start) as usize;
+                let (dj, dk) = (r % 3, r / 3);
+                if start >= end || gaps_z[dk] + gaps_y[dj] >= h2 {
+                    continue;
+                }
+                let pieces = if r == OWN_ROW {
+                    [(start, p32), (p32 + 1, end)]
+                } else {
+                    [(start, end), (end, end)]
+                };
+                for (a, b) in pieces {
+                    if a < b {
+                        active[count] = (a, b);
+                        count += 1;
+                        total += (b - a) as usize;
+                    }
                 }
             }
             chunk.candidates += total as u64;
             let base = chunk.indices.len();
-            chunk.indices.resize(base + total, 0);
+            chunk.indices.resize(base + total + LANE_PADDING, 0);
             let mut written = 0;
-            for &(start, end) in &active[..count] {
-                let range = &sorted[start as usize..end as usize];
-                written += write_within(&x, range, start, h2, &mut chunk.indices[base + written..]);
+            for &range in &active[..count] {
+                written +=
+                    write_within_lanes(&x, sorted, range, h2, &mut chunk.indices[base + written..]);
             }
             chunk.indices.truncate(base + written);
         });
-
-        // Transpose: the earlier neighbours of q are the p < q whose upper list holds q,
-        // gathered in ascending p (sequential: one pass over the half pairs).
-        self.lower_start.clear();
-        self.lower_start.resize(n + 1, 0);
-        for p in 0..n {
-            for &q in self.upper.neighbours(p) {
-                self.lower_start[q as usize + 1] += 1;
-            }
-        }
-        for q in 0..n {
-            self.lower_start[q + 1] += self.lower_start[q];
-        }
-        self.lower_cursor.clear();
-        self.lower_cursor.extend_from_slice(&self.lower_start[..n]);
-        self.lower.resize(self.lower_start[n] as usize, 0);
-        for p in 0..n {
-            for &q in self.upper.neighbours(p) {
-                let slot = &mut self.lower_cursor[q as usize];
-                self.lower[*slot as usize] = p as u32;
-                *slot += 1;
-            }
-        }
-
-        let (upper, lower, lower_start) = (&self.upper, &self.lower, &self.lower_start);
-        lists.fill(n, |p, chunk| {
-            let earlier = &lower[lower_start[p] as usize..lower_start[p + 1] as usize];
-            chunk.indices.extend_from_slice(earlier);
-            chunk.indices.extend_from_slice(upper.neighbours(p));
-        });
-        // Pair tests made: those of the half stencil.
-        lists.set_candidates(self.upper.candidate_count());
     }
 
-    /// The 9 particle ranges of the neighbour cells of the cell with `code`.
-    fn neighbour_rows(&self, cell: usize, code: u64) -> CellRows {
+    /// The 9 particle ranges of the neighbour cells of the non-empty cells `first..first +
+    /// rows.len()`: for each, the rows of cells `(i−1..=i+1, j + dj, k + dk)` in ascending
+    /// code, `(dj, dk)` from `(−1, −1)` to `(1, 1)` with `dj` fastest; empty beyond the grid.
+    /// A row's first and last codes grow with the cell's, so each row's bounds are found by a
+    /// binary search for the chunk's first cell, then by walking forward.
+    fn neighbour_rows(&self, first: usize, rows: &mut [CellRows]) {
         let x_mask = (1u64 << self.x_bits) - 1;
         let y_mask = (1u64 << self.y_bits) - 1;
-        let i = (code & x_mask) as u32;
-        let j = ((code >> self.x_bits) & y_mask) as u32;
-        let k = (code >> (self.x_bits + self.y_bits)) as u32;
         let largest = self.grid.largest();
-        let mut rows = [(0u32, 0u32); 5];
-        // The own row, from this cell on: its end is at most two non-empty cells further.
-        let high = self.code([(i + 1).min(largest[0]), j, k]);
-        let mut last = cell + 1;
-        while last < self.cell_codes.len() && self.cell_codes[last] <= high {
-            last += 1;
-        }
-        rows[0] = (self.cell_start[cell], self.cell_start[last]);
-        // Rows (j + 1, k), (j − 1..=j + 1, k + 1): all after this cell.
-        let later = &self.cell_codes[cell + 1..];
-        let targets = [
-            (j + 1, k),
-            (j.wrapping_sub(1), k + 1),
-            (j, k + 1),
-            (j + 1, k + 1),
-        ];
-        for (slot, (nj, nk)) in targets.into_iter().enumerate() {
-            if nj > largest[1] || nk > largest[2] {
-                continue; // wrapped below 0 or beyond the grid
+        let codes = &self.cell_codes;
+        let mut cursors = [(0usize, 0usize); ROWS];
+        for (cell, out) in (first..).zip(rows.iter_mut()) {
+            let code = codes[cell];
+            let i = (code & x_mask) as u32;
+            let j = ((code >> self.x_bits) & y_mask) as u32;
+            let k = (code >> (self.x_bits + self.y_bits)) as u32;
+            let fresh = cell == first;
+            for (slot, row) in out.iter_mut().enumerate() {
+                let nj = (j + slot as u32 % 3).wrapping_sub(1);
+                let nk = (k + slot as u32 / 3).wrapping_sub(1);
+                if nj > largest[1] || nk > largest[2] {
+                    *row = (0, 0); // wrapped below 0 or beyond the grid
+                    continue;
+                }
+                let low = self.code([i.saturating_sub(1), nj, nk]);
+                let high = self.code([(i + 1).min(largest[0]), nj, nk]);
+                let (lo, hi) = &mut cursors[slot];
+                if fresh {
+                    *lo = codes.partition_point(|&c| c < low);
+                    *hi = codes.partition_point(|&c| c <= high);
+                } else {
+                    while *lo < codes.len() && codes[*lo] < low {
+                        *lo += 1;
+                    }
+                    *hi = (*hi).max(*lo);
+                    while *hi < codes.len() && codes[*hi] <= high {
+                        *hi += 1;
+                    }
+                }
+                *row = (self.cell_start[*lo], self.cell_start[*hi]);
             }
-            let low = self.code([i.saturating_sub(1), nj, nk]);
-            let high = self.code([(i + 1).min(largest[0]), nj, nk]);
-            let first = cell + 1 + later.partition_point(|&c| c < low);
-            let last = cell + 1 + later.partition_point(|&c| c <= high);
-            rows[slot + 1] = (self.cell_start[first], self.cell_start[last]);
         }
-        rows
     }
 }

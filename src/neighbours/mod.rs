@@ -189,15 +189,6 @@ impl NeighbourLists {
             .sum()
     }
 
-    /// Records the pair tests of a method that did not make them row by row (stored on the
-    /// first chunk).
-    fn set_candidates(&mut self, candidates: u64) {
-        let chunks = self.len.div_ceil(CHUNK);
-        for (c, chunk) in self.chunks[..chunks].iter_mut().enumerate() {
-            chunk.candidates = if c == 0 { candidates } else { 0 };
-        }
-    }
-
     /// Fills the lists in parallel, chunk by chunk: `row(i, chunk)` pushes the neighbours of
     /// particle `i` onto `chunk.indices` (ascending) and adds its pair tests to
     /// `chunk.candidates`.
@@ -255,26 +246,81 @@ pub(crate) fn counting_sort(
     sorted_positions.extend(order.iter().map(|&p| positions[p as usize]));
 }
 
-/// Writes to the front of `slots` the indices `first + q` of the `candidates[q]` closer than
-/// `h` to `x` (`|x − y|² < h²`), ascending, and returns how many. `slots` must hold
-/// `candidates.len()` entries. Branch-free: only one in six candidates of a cell search is a
-/// neighbour, so a branch would mispredict often.
+/// For each 4-bit lane mask, the set lanes in ascending order (the rest padded with lane 0).
+const PACKED_LANES: [[u32; 4]; 16] = {
+    let mut table = [[0u32; 4]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let (mut lane, mut count) = (0, 0);
+        while lane < 4 {
+            if mask & (1 << lane) != 0 {
+                table[mask][count] = lane as u32;
+                count += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// Writes to the front of `slots` the indices `q` in `start..end` of the candidates closer than
+/// `h` to `x` (`|x − y_q|² < h²`), ascending, and returns how many. The candidates are one array
+/// per axis, tested four at a time in SIMD lanes (`wide::f64x4`); the last block reads up to
+/// three entries past `end`, so the arrays need [`LANE_PADDING`] entries after the last
+/// particle, and `slots` as many entries as candidates plus [`LANE_PADDING`]. The distance is
+/// the same expression in the same order as the other methods' (`(dx² + dy²) + dz²` in f64,
+/// nalgebra's `norm_squared`), so all keep the same pairs. Branch-free: only one in six
+/// candidates of a cell search is a neighbour, so a branch would mispredict often.
 #[inline(always)]
-pub(crate) fn write_within(
+pub(crate) fn write_within_lanes(
     x: &Vec3,
-    candidates: &[Vec3],
-    first: u32,
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    (start, end): (u32, u32),
     h2: f64,
     slots: &mut [u32],
 ) -> usize {
-    let slots = &mut slots[..candidates.len()];
+    use wide::f64x4;
+    let (start, end) = (start as usize, end as usize);
+    let (px, py, pz) = (f64x4::splat(x.x), f64x4::splat(x.y), f64x4::splat(x.z));
+    let limit = f64x4::splat(h2);
+    // The lanes of candidates q..q + 4 closer than h, as bits.
+    let within = |q: usize| {
+        let lanes = |v: &[f64]| {
+            let v = &v[q..q + 4];
+            f64x4::new([v[0], v[1], v[2], v[3]])
+        };
+        let (dx, dy, dz) = (px - lanes(xs), py - lanes(ys), pz - lanes(zs));
+        (dx * dx + dy * dy + dz * dz).simd_lt(limit).to_bitmask() as usize & 15
+    };
     let mut written = 0;
-    for (q, y) in candidates.iter().enumerate() {
-        slots[written] = first + q as u32;
-        written += ((x - y).norm_squared() < h2) as usize;
+    // The lanes in the mask, packed to the front: one 4-wide store, then the cursor moves by
+    // their count (written ≤ q − start: the store stays within the padded slots).
+    let mut pack = |q: usize, mask: usize| {
+        let base = q as u32;
+        let packed = PACKED_LANES[mask];
+        slots[written..written + 4].copy_from_slice(&[
+            base + packed[0],
+            base + packed[1],
+            base + packed[2],
+            base + packed[3],
+        ]);
+        written += mask.count_ones() as usize;
+    };
+    let mut q = start;
+    while q + 4 <= end {
+        pack(q, within(q));
+        q += 4;
+    }
+    if q < end {
+        pack(q, within(q) & ((1 << (end - q)) - 1));
     }
     written
 }
+
+/// Entries after the last particle that [`write_within_lanes`] may read (and slots it may
+/// write past its last candidate).
+pub(crate) const LANE_PADDING: usize = 3;
 
 /// Appends to `out` the `ids[q]` of the `candidates[q]` closer than `h` to `x`, except
 /// `exclude` (in candidate order: the caller sorts). Branch-free like [`write_within`].

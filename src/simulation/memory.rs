@@ -48,8 +48,8 @@ const KERNEL_CORRECTION: u64 = 72;
 /// volume, zero pressure and permutation scratch (f64), walls' gradient (3 × f64), and the warm
 /// starts in the checkpoint (2 × f64).
 const DFSPH: u64 = 8 * 8 + 24 + 16;
-/// Neighbour indices (u32, the half lists and their transpose: each pair twice) per neighbour
-/// on the initial lattice, with half again for compression and the lists' growth slack.
+/// Neighbour indices (u32, each pair in the lists of both its particles) per neighbour on the
+/// initial lattice, with half again for compression and the lists' growth slack.
 const LIST_BYTES_PER_NEIGHBOUR: f64 = 4.0 * 1.5;
 
 /// The estimate for `scene` (see the module doc for what is counted).
