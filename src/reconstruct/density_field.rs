@@ -212,10 +212,10 @@ impl BrickField {
                     if ry <= 0.0 {
                         continue;
                     }
-                    let (x0, x1) = clipped(g[0], ry.sqrt(), first[0], last[0]);
-                    if x0 > x1 {
-                        continue;
-                    }
+                    // The particle's whole x range in the brick rather than the row's chord:
+                    // vertices beyond the chord add max(ry − dx², 0) = 0, and a short run of
+                    // SIMD lanes costs less than the chord's square root and roundings.
+                    let (x0, x1) = (x_lo, x_hi);
                     let ry = ry as f32;
                     let row = ((iz - first[2]) as usize * side + (iy - first[1]) as usize) * side;
                     let start = row + (x0 - first[0]) as usize;
@@ -272,6 +272,8 @@ impl CoarseField {
         };
         for &particle in members {
             let g = grid_positions[particle as usize];
+            // The particle's whole x range of samples, for every row (as in `BrickField`).
+            let (x0, x1) = range(g[0], grid.support, base[0]);
             let (z0, z1) = range(g[2], grid.support, base[2]);
             for jz in z0..=z1 {
                 let dz = (base[2] + jz * k) as f64 - g[2];
@@ -286,7 +288,6 @@ impl CoarseField {
                     if ry <= 0.0 {
                         continue;
                     }
-                    let (x0, x1) = range(g[0], ry.sqrt(), base[0]);
                     let row = ((jz * side + jy) * side) as usize;
                     for jx in x0..=x1 {
                         let dx = (base[0] + jx * k) as f64 - g[0];
