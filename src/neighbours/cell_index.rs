@@ -19,10 +19,11 @@
 //! sides), skipping a corner row whose nearest edge is farther than `h`, in parallel chunks; the
 //! rows come in ascending order, so its list is ascending without a sort. The test runs four
 //! candidates at a time in SIMD lanes over the sorted positions stored one array per axis
-//! (`write_within_lanes`). Measured (`cargo bench --bench neighbours`, Fig 2's 15 000 random
-//! particles, 2 threads): against the former half stencil (each pair tested once, then a
-//! sequential transpose for the earlier neighbours), 145 ms against 434 ms at side 2 and
-//! 1.8 ms against 4.1 ms at side 15; the transpose's two extra half lists are gone as well.
+//! (`write_within_lanes`). Measured on Fig 2's 15 000 random particles (2 threads, the two
+//! builds run in turn, median of 1 000 searches): against the former half stencil (each pair
+//! tested once, then a sequential transpose for the earlier neighbours), 91 ms against 347 ms
+//! at side 2 and 2.1-2.2 ms against 2.8-3.2 ms at side 15; the transpose's two extra half
+//! lists are gone as well (a 107 200-particle dam break peaks at 83 MB instead of 103 MB).
 //!
 //! What it does not do: move the caller's particles. It keeps a sorted copy of the positions;
 //! the solver applies [`CellIndex::order`] to its particles (`Particles::permute`), after which
