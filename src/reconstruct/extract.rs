@@ -37,6 +37,16 @@ pub struct BrickMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+impl BrickMesh {
+    /// Frees the buffers' spare capacity.
+    pub fn shrink_to_fit(&mut self) {
+        self.keys.shrink_to_fit();
+        self.positions.shrink_to_fit();
+        self.normals.shrink_to_fit();
+        self.triangles.shrink_to_fit();
+    }
+}
+
 /// Scratch reused across bricks: local vertex index of each edge slot of the brick.
 pub struct EdgeSlots {
     side: usize,

@@ -268,8 +268,7 @@ pub fn reconstruct_surface(
     stats.exterior_bricks = exterior;
     stats.grid_vertices = bricks.len() * (grid.brick as usize + 3).pow(3);
     let bricks: Vec<BrickMesh> = bricks.into_iter().map(|(_, mesh)| mesh).collect();
-    let mut mesh = weld::weld(&bricks);
-    drop(bricks);
+    let mut mesh = weld::weld(bricks);
 
     let mut fitted = vec![false; mesh.positions.len()];
     if let Some(model) = obstacle {
@@ -296,18 +295,24 @@ pub fn reconstruct_surface(
     stats.merged_vertices = cleanup.merged_vertices;
     stats.dropped_triangles = cleanup.dropped_triangles;
 
+    // Each f64 buffer is freed as soon as its f32 copy exists (the peak of memory is here).
+    drop(fitted);
+    let to_f32 = |values: Vec<Vec3>| -> Vec<[f32; 3]> {
+        values
+            .iter()
+            .map(|v| [v.x as f32, v.y as f32, v.z as f32])
+            .collect()
+    };
+    let weld::WorkMesh {
+        positions,
+        normals,
+        triangles,
+    } = mesh;
+    let positions = to_f32(positions);
     let surface = SurfaceMesh {
-        positions: mesh
-            .positions
-            .iter()
-            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
-            .collect(),
-        normals: mesh
-            .normals
-            .iter()
-            .map(|n| [n.x as f32, n.y as f32, n.z as f32])
-            .collect(),
-        triangles: mesh.triangles,
+        positions,
+        normals: to_f32(normals),
+        triangles,
     };
     stats.vertices = surface.positions.len();
     stats.triangles = surface.triangles.len();
@@ -542,6 +547,9 @@ fn evaluate_bricks(
                     field.splat(grid, b, members, grid_positions);
                     let mut out = BrickMesh::default();
                     extract::extract_brick(grid, field, iso_raw, slots, &mut out);
+                    // The bricks are all alive until welded: without their growth slack (up
+                    // to half of each buffer) they hold about a third less.
+                    out.shrink_to_fit();
                     (i, out, extract::face_signs(grid, field, iso_raw))
                 },
             )

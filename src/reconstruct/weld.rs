@@ -22,8 +22,10 @@ pub struct WorkMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
-/// Merges the bricks (given in ascending brick-key order) into one mesh.
-pub fn weld(bricks: &[BrickMesh]) -> WorkMesh {
+/// Merges the bricks (given in ascending brick-key order) into one mesh, freeing each brick's
+/// buffers as soon as they are copied (the bricks and the mesh are the peak of a
+/// reconstruction's memory).
+pub fn weld(mut bricks: Vec<BrickMesh>) -> WorkMesh {
     // (edge key, brick, local index): unique, so an unstable sort is deterministic.
     let mut entries: Vec<(u64, u32, u32)> = bricks
         .par_iter()
@@ -39,14 +41,22 @@ pub fn weld(bricks: &[BrickMesh]) -> WorkMesh {
 
     let mut offsets = Vec::with_capacity(bricks.len() + 1);
     let mut total = 0usize;
-    for mesh in bricks {
+    for mesh in &mut bricks {
         offsets.push(total);
         total += mesh.keys.len();
+        mesh.keys = Vec::new();
     }
+    offsets.push(total);
     // Global index of each brick-local vertex, flattened by brick.
     let mut global = vec![0u32; total];
-    let mut positions = Vec::new();
-    let mut normals = Vec::new();
+    // Sized exactly: grown by doubling, the two buffers could hold twice what they need.
+    let unique = entries
+        .par_windows(2)
+        .filter(|pair| pair[0].0 != pair[1].0)
+        .count()
+        + usize::from(!entries.is_empty());
+    let mut positions = Vec::with_capacity(unique);
+    let mut normals = Vec::with_capacity(unique);
     let mut previous = None;
     for &(key, b, i) in &entries {
         if previous != Some(key) {
@@ -57,16 +67,22 @@ pub fn weld(bricks: &[BrickMesh]) -> WorkMesh {
         }
         global[offsets[b as usize] + i as usize] = (positions.len() - 1) as u32;
     }
+    drop(entries);
+    for mesh in &mut bricks {
+        mesh.positions = Vec::new();
+        mesh.normals = Vec::new();
+    }
     let triangles: Vec<[u32; 3]> = bricks
         .par_iter()
         .enumerate()
         .flat_map_iter(|(b, mesh)| {
-            let map = &global[offsets[b]..offsets[b] + mesh.keys.len()];
+            let map = &global[offsets[b]..offsets[b + 1]];
             mesh.triangles
                 .iter()
                 .map(move |t| t.map(|v| map[v as usize]))
         })
         .collect();
+    drop(bricks);
     let mut mesh = WorkMesh {
         positions,
         normals,
