@@ -253,19 +253,21 @@ impl CellIndex {
     /// rows.len()`: for each, the rows of cells `(i−1..=i+1, j + dj, k + dk)` in ascending
     /// code, `(dj, dk)` from `(−1, −1)` to `(1, 1)` with `dj` fastest; empty beyond the grid.
     /// A row's first and last codes grow with the cell's, so each row's bounds are found by a
-    /// binary search for the chunk's first cell, then by walking forward.
+    /// binary search for the first cell of the chunk where the row is in the grid, then by
+    /// walking forward.
     fn neighbour_rows(&self, first: usize, rows: &mut [CellRows]) {
         let x_mask = (1u64 << self.x_bits) - 1;
         let y_mask = (1u64 << self.y_bits) - 1;
         let largest = self.grid.largest();
         let codes = &self.cell_codes;
-        let mut cursors = [(0usize, 0usize); ROWS];
+        // Per row slot: its bounds for the last cell where the row was inside the grid (None
+        // until then: a binary search, not a walk from the start of the cell list).
+        let mut cursors: [Option<(usize, usize)>; ROWS] = [None; ROWS];
         for (cell, out) in (first..).zip(rows.iter_mut()) {
             let code = codes[cell];
             let i = (code & x_mask) as u32;
             let j = ((code >> self.x_bits) & y_mask) as u32;
             let k = (code >> (self.x_bits + self.y_bits)) as u32;
-            let fresh = cell == first;
             for (slot, row) in out.iter_mut().enumerate() {
                 let nj = (j + slot as u32 % 3).wrapping_sub(1);
                 let nk = (k + slot as u32 / 3).wrapping_sub(1);
@@ -275,20 +277,24 @@ impl CellIndex {
                 }
                 let low = self.code([i.saturating_sub(1), nj, nk]);
                 let high = self.code([(i + 1).min(largest[0]), nj, nk]);
-                let (lo, hi) = &mut cursors[slot];
-                if fresh {
-                    *lo = codes.partition_point(|&c| c < low);
-                    *hi = codes.partition_point(|&c| c <= high);
-                } else {
-                    while *lo < codes.len() && codes[*lo] < low {
-                        *lo += 1;
+                let (lo, hi) = match cursors[slot] {
+                    None => (
+                        codes.partition_point(|&c| c < low),
+                        codes.partition_point(|&c| c <= high),
+                    ),
+                    Some((mut lo, hi)) => {
+                        while lo < codes.len() && codes[lo] < low {
+                            lo += 1;
+                        }
+                        let mut hi = hi.max(lo);
+                        while hi < codes.len() && codes[hi] <= high {
+                            hi += 1;
+                        }
+                        (lo, hi)
                     }
-                    *hi = (*hi).max(*lo);
-                    while *hi < codes.len() && codes[*hi] <= high {
-                        *hi += 1;
-                    }
-                }
-                *row = (self.cell_start[*lo], self.cell_start[*hi]);
+                };
+                cursors[slot] = Some((lo, hi));
+                *row = (self.cell_start[lo], self.cell_start[hi]);
             }
         }
     }
