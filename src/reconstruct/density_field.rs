@@ -187,17 +187,20 @@ impl BrickField {
         let side = self.side;
         for &particle in members {
             let g = grid_positions[particle as usize];
-            // The particle's whole x range, unclipped, so the terms do not depend on the brick.
-            let (gx0, gx1) = clipped(g[0], grid.support, i64::MIN, i64::MAX);
-            let (x_lo, x_hi) = (gx0.max(first[0]), gx1.min(last[0]));
+            // The particle's whole x range in the brick, used for every row rather than the
+            // row's chord: vertices beyond the chord add max(ry − dx², 0) = 0, and a short run
+            // of SIMD lanes costs less than the chord's square root and roundings. Each term
+            // is computed from the global vertex index, so it does not depend on the brick.
+            let (x_lo, x_hi) = clipped(g[0], grid.support, first[0], last[0]);
             if x_lo > x_hi {
                 continue;
             }
             self.dx2.clear();
-            self.dx2.extend((gx0..=gx1).map(|ix| {
+            self.dx2.extend((x_lo..=x_hi).map(|ix| {
                 let dx = ix as f64 - g[0];
                 (dx * dx) as f32
             }));
+            let x_offset = (x_lo - first[0]) as usize;
             let (z0, z1) = clipped(g[2], grid.support, first[2], last[2]);
             for iz in z0..=z1 {
                 let dz = iz as f64 - g[2];
@@ -212,17 +215,11 @@ impl BrickField {
                     if ry <= 0.0 {
                         continue;
                     }
-                    // The particle's whole x range in the brick rather than the row's chord:
-                    // vertices beyond the chord add max(ry − dx², 0) = 0, and a short run of
-                    // SIMD lanes costs less than the chord's square root and roundings.
-                    let (x0, x1) = (x_lo, x_hi);
                     let ry = ry as f32;
                     let row = ((iz - first[2]) as usize * side + (iy - first[1]) as usize) * side;
-                    let start = row + (x0 - first[0]) as usize;
-                    let count = (x1 - x0 + 1) as usize;
-                    let cells = &mut self.values[start..start + count];
-                    let dx2 = &self.dx2[(x0 - gx0) as usize..(x0 - gx0) as usize + count];
-                    for (value, &d2) in cells.iter_mut().zip(dx2) {
+                    let start = row + x_offset;
+                    let cells = &mut self.values[start..start + self.dx2.len()];
+                    for (value, &d2) in cells.iter_mut().zip(&self.dx2) {
                         let t = (ry - d2).max(0.0);
                         *value += t * t * t;
                     }
