@@ -33,7 +33,8 @@ pub fn edge_key(vertex: [i64; 3], axis: usize) -> u64 {
 pub struct BrickMesh {
     pub keys: Vec<u64>,
     pub positions: Vec<Vec3>,
-    pub normals: Vec<Vec3>,
+    /// Unit normals in f32 already: nothing computes with them, and they are written as f32.
+    pub normals: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
 }
 
@@ -150,7 +151,8 @@ fn edge_vertex(
     let index = out.keys.len() as u32;
     out.keys.push(edge_key(global, axis));
     out.positions.push(grid.origin + position * grid.cell);
-    out.normals.push(normal);
+    out.normals
+        .push([normal.x as f32, normal.y as f32, normal.z as f32]);
     slots.slots[slot] = index;
     slots.touched.push(slot);
     index

@@ -295,23 +295,21 @@ pub fn reconstruct_surface(
     stats.merged_vertices = cleanup.merged_vertices;
     stats.dropped_triangles = cleanup.dropped_triangles;
 
-    // Each f64 buffer is freed as soon as its f32 copy exists (the peak of memory is here).
+    // The f64 positions are freed as soon as their f32 copy exists (the normals are f32 from
+    // the bricks on).
     drop(fitted);
-    let to_f32 = |values: Vec<Vec3>| -> Vec<[f32; 3]> {
-        values
-            .iter()
-            .map(|v| [v.x as f32, v.y as f32, v.z as f32])
-            .collect()
-    };
     let weld::WorkMesh {
         positions,
         normals,
         triangles,
     } = mesh;
-    let positions = to_f32(positions);
+    let positions = positions
+        .iter()
+        .map(|v| [v.x as f32, v.y as f32, v.z as f32])
+        .collect();
     let surface = SurfaceMesh {
         positions,
-        normals: to_f32(normals),
+        normals,
         triangles,
     };
     stats.vertices = surface.positions.len();

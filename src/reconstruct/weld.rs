@@ -14,42 +14,39 @@ use super::extract::BrickMesh;
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
-/// An indexed mesh in f64 while it is being built.
+/// An indexed mesh, positions in f64 while it is being built (fitting and smoothing move
+/// them), normals in f32 (nothing computes with them).
 #[derive(Clone, Debug, Default)]
 pub struct WorkMesh {
     pub positions: Vec<Vec3>,
-    pub normals: Vec<Vec3>,
+    pub normals: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
 }
 
 /// Merges the bricks (given in ascending brick-key order) into one mesh, freeing each brick's
 /// buffers as soon as they are copied (the bricks and the mesh are the peak of a
-/// reconstruction's memory).
+/// reconstruction's memory). Every buffer is allocated at its final size and filled in
+/// place: a collect of unknown length would hold its pieces and the whole at once.
 pub fn weld(mut bricks: Vec<BrickMesh>) -> WorkMesh {
+    let vertex_offsets = prefix_sums(bricks.iter().map(|mesh| mesh.keys.len()));
+    let total = vertex_offsets[bricks.len()];
     // (edge key, brick, local index): unique, so an unstable sort is deterministic.
-    let mut entries: Vec<(u64, u32, u32)> = bricks
-        .par_iter()
+    let mut entries = vec![(0u64, 0u32, 0u32); total];
+    split_by(&mut entries, &vertex_offsets)
+        .into_par_iter()
+        .zip(bricks.par_iter())
         .enumerate()
-        .flat_map_iter(|(b, mesh)| {
-            mesh.keys
-                .iter()
-                .enumerate()
-                .map(move |(i, &key)| (key, b as u32, i as u32))
-        })
-        .collect();
+        .for_each(|(b, (slice, mesh))| {
+            for (i, (entry, &key)) in slice.iter_mut().zip(&mesh.keys).enumerate() {
+                *entry = (key, b as u32, i as u32);
+            }
+        });
     entries.par_sort_unstable();
-
-    let mut offsets = Vec::with_capacity(bricks.len() + 1);
-    let mut total = 0usize;
     for mesh in &mut bricks {
-        offsets.push(total);
-        total += mesh.keys.len();
         mesh.keys = Vec::new();
     }
-    offsets.push(total);
     // Global index of each brick-local vertex, flattened by brick.
     let mut global = vec![0u32; total];
-    // Sized exactly: grown by doubling, the two buffers could hold twice what they need.
     let unique = entries
         .par_windows(2)
         .filter(|pair| pair[0].0 != pair[1].0)
@@ -65,24 +62,29 @@ pub fn weld(mut bricks: Vec<BrickMesh>) -> WorkMesh {
             normals.push(mesh.normals[i as usize]);
             previous = Some(key);
         }
-        global[offsets[b as usize] + i as usize] = (positions.len() - 1) as u32;
+        global[vertex_offsets[b as usize] + i as usize] = (positions.len() - 1) as u32;
     }
     drop(entries);
     for mesh in &mut bricks {
         mesh.positions = Vec::new();
         mesh.normals = Vec::new();
     }
-    let triangles: Vec<[u32; 3]> = bricks
-        .par_iter()
+    release_freed_memory();
+    let triangle_offsets = prefix_sums(bricks.iter().map(|mesh| mesh.triangles.len()));
+    let mut triangles = vec![[0u32; 3]; triangle_offsets[bricks.len()]];
+    split_by(&mut triangles, &triangle_offsets)
+        .into_par_iter()
+        .zip(bricks.par_iter_mut())
         .enumerate()
-        .flat_map_iter(|(b, mesh)| {
-            let map = &global[offsets[b]..offsets[b + 1]];
-            mesh.triangles
-                .iter()
-                .map(move |t| t.map(|v| map[v as usize]))
-        })
-        .collect();
+        .for_each(|(b, (slice, mesh))| {
+            let map = &global[vertex_offsets[b]..vertex_offsets[b + 1]];
+            for (out, t) in slice.iter_mut().zip(&mesh.triangles) {
+                *out = t.map(|v| map[v as usize]);
+            }
+            mesh.triangles = Vec::new();
+        });
     drop(bricks);
+    release_freed_memory();
     let mut mesh = WorkMesh {
         positions,
         normals,
@@ -92,10 +94,49 @@ pub fn weld(mut bricks: Vec<BrickMesh>) -> WorkMesh {
     mesh
 }
 
+/// Hands the freed bricks' pages back to the system. Why: the bricks are many small buffers
+/// that glibc's allocator keeps resident once freed (its heaps only shrink from the top), so
+/// without this the freed bricks (about 580 MB for a 1 M-particle frame at cube s/4) stay in
+/// the process's memory beside the welded mesh that replaces them. `malloc_trim` returns every
+/// free page of every heap (glibc 2.8 and later). Elsewhere a no-op.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn malloc_trim(pad: usize) -> i32;
+        }
+        // SAFETY: malloc_trim only walks and trims glibc's own heaps; it takes no pointer.
+        unsafe {
+            malloc_trim(0);
+        }
+    }
+}
+
+/// `[0, n0, n0 + n1, …]`: where each brick's share starts, and the total last.
+fn prefix_sums(counts: impl Iterator<Item = usize>) -> Vec<usize> {
+    let mut sums = vec![0];
+    for count in counts {
+        sums.push(sums[sums.len() - 1] + count);
+    }
+    sums
+}
+
+/// `values` cut at `offsets` (from [`prefix_sums`]) into one slice per brick.
+fn split_by<'a, T>(mut values: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
+    offsets
+        .windows(2)
+        .map(|pair| {
+            let (head, tail) = std::mem::take(&mut values).split_at_mut(pair[1] - pair[0]);
+            values = tail;
+            head
+        })
+        .collect()
+}
+
 /// Gives the (rare) vertices whose field gradient vanished the area-weighted normal of their
 /// triangles.
 pub fn fill_missing_normals(mesh: &mut WorkMesh) {
-    if mesh.normals.iter().all(|n| *n != Vec3::zeros()) {
+    if mesh.normals.iter().all(|n| *n != [0.0; 3]) {
         return;
     }
     let mut sums = vec![Vec3::zeros(); mesh.positions.len()];
@@ -107,13 +148,14 @@ pub fn fill_missing_normals(mesh: &mut WorkMesh) {
         }
     }
     for (normal, sum) in mesh.normals.iter_mut().zip(sums) {
-        if *normal == Vec3::zeros() {
+        if *normal == [0.0; 3] {
             let norm = sum.norm();
-            *normal = if norm > 0.0 {
+            let unit = if norm > 0.0 {
                 sum / norm
             } else {
                 Vec3::new(0.0, 0.0, 1.0)
             };
+            *normal = [unit.x as f32, unit.y as f32, unit.z as f32];
         }
     }
 }
@@ -143,12 +185,15 @@ pub fn clean(mesh: &mut WorkMesh, flags: &mut Vec<bool>, merge: bool) -> Cleanup
         }
     }
     let before = mesh.triangles.len();
+    // In place (a filtered collect would hold the old triangles, its pieces and the result).
+    mesh.triangles
+        .par_iter_mut()
+        .for_each(|t| *t = t.map(|v| representative[v as usize]));
     let positions = &mesh.positions;
-    mesh.triangles = mesh
+    let keep: Vec<bool> = mesh
         .triangles
         .par_iter()
-        .map(|t| t.map(|v| representative[v as usize]))
-        .filter(|t| {
+        .map(|t| {
             if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
                 return false;
             }
@@ -156,6 +201,8 @@ pub fn clean(mesh: &mut WorkMesh, flags: &mut Vec<bool>, merge: bool) -> Cleanup
             (b - a).cross(&(c - a)).norm_squared() > 0.0
         })
         .collect();
+    let mut kept = keep.iter();
+    mesh.triangles.retain(|_| kept.next() == Some(&true));
     let dropped = before - mesh.triangles.len();
     if merged + dropped > 0 {
         compact(mesh, flags);
@@ -213,7 +260,7 @@ mod tests {
                 p(1.0, 0.0),
                 p(9.0, 9.0),
             ],
-            normals: vec![Vec3::z(); 5],
+            normals: vec![[0.0, 0.0, 1.0]; 5],
             triangles: vec![[0, 1, 2], [1, 2, 3], [3, 2, 0]],
         };
         let mut flags = vec![false, true, false, true, true];
