@@ -39,9 +39,21 @@ pub fn machine_memory() -> Option<u64> {
     Some(cgroup.map_or(total, |limit| limit.min(total)))
 }
 
+/// The process's peak resident memory so far, bytes: `VmHWM` of `/proc/self/status` (what
+/// `/usr/bin/time` reports as the maximum resident set). `None` where it cannot be read.
+pub fn peak_resident_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    kib_field(&status, "VmHWM:")
+}
+
 /// `MemTotal:   24683768 kB` → bytes.
 fn meminfo_total(meminfo: &str) -> Option<u64> {
-    let line = meminfo.lines().find(|l| l.starts_with("MemTotal:"))?;
+    kib_field(meminfo, "MemTotal:")
+}
+
+/// The `NAME:   1234 kB` line of a `/proc` file, in bytes.
+fn kib_field(text: &str, name: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(name))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     kib.checked_mul(1024)
 }

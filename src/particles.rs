@@ -85,6 +85,15 @@ pub struct PermuteScratch {
     scalars: Vec<f64>,
 }
 
+impl PermuteScratch {
+    /// The vector buffer, lent between permutations (its contents are only meaningful to the
+    /// borrower; [`Particles::permute`] overwrites it): the solver keeps the positions of the
+    /// start of a step's drift in it instead of in a buffer of its own.
+    pub fn vectors(&mut self) -> &mut Vec<Vec3> {
+        &mut self.vectors
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,6 +33,8 @@ pub const CHECKPOINT_FILE: &str = "_checkpoint.bin";
 const MAGIC: &[u8; 8] = b"FSPHCKPT";
 const VERSION: u32 = 2;
 const CHECKSUM_LEN: usize = 32;
+/// Particles per write when saving.
+const SLICE: usize = 8192;
 
 /// The state of a run after frame `frame` was written.
 #[derive(Clone, Debug, PartialEq)]
@@ -232,24 +234,30 @@ impl CheckpointRef<'_> {
         out.write_all(&self.step.to_le_bytes())?;
         out.write_all(&self.removed.to_le_bytes())?;
         out.write_all(&(p.len() as u64).to_le_bytes())?;
-        // One buffer per array keeps the writes large without holding the whole file.
-        let mut buffer = Vec::with_capacity(p.len() * 24);
-        buffer.extend(p.id.iter().flat_map(|id| id.0.to_le_bytes()));
-        out.write_all(&buffer)?;
+        // Slices of the arrays through one small buffer: the writes stay large, and the save
+        // holds neither the file nor a whole array's bytes (24 a particle, at the run's peak).
+        let mut buffer = Vec::with_capacity(SLICE * 24);
+        let mut write = |bytes: &mut dyn Iterator<Item = u8>| -> std::io::Result<()> {
+            loop {
+                buffer.clear();
+                buffer.extend(bytes.take(SLICE * 24));
+                if buffer.is_empty() {
+                    return Ok(());
+                }
+                out.write_all(&buffer)?;
+            }
+        };
+        write(&mut p.id.iter().flat_map(|id| id.0.to_le_bytes()))?;
         for vectors in [&p.position, &p.velocity] {
-            buffer.clear();
-            buffer.extend(
-                vectors
+            write(
+                &mut vectors
                     .iter()
                     .flat_map(|v| [v.x, v.y, v.z])
                     .flat_map(f64::to_le_bytes),
-            );
-            out.write_all(&buffer)?;
+            )?;
         }
         for scalars in [&p.density, &p.pressure] {
-            buffer.clear();
-            buffer.extend(scalars.iter().flat_map(|s| s.to_le_bytes()));
-            out.write_all(&buffer)?;
+            write(&mut scalars.iter().flat_map(|s| s.to_le_bytes()))?;
         }
         out.write_all(&(self.solver_state.len() as u64).to_le_bytes())?;
         out.write_all(self.solver_state)

@@ -33,6 +33,10 @@ use crate::scene::{Column, Scene};
 /// frames.
 const ZSTD_LEVEL: i32 = 3;
 
+/// Rows handed to the Parquet writer at a time: a multiple of its write batch (1 024 values),
+/// so that its pages, and the file's bytes, are those of one whole-frame batch.
+const SLICE_ROWS: usize = 64 * 1024;
+
 /// Writes the frames of one run into an output directory.
 pub struct FrameWriter {
     dir: PathBuf,
@@ -155,7 +159,7 @@ impl FrameWriter {
         particles: &Particles,
     ) -> Result<PathBuf, FramesError> {
         let path = frame_path(&self.dir, frame);
-        let batch = self.batch(frame, time, particles);
+        self.sort_rows(particles);
         let write_error = |source| FramesError::Write {
             path: path.clone(),
             source,
@@ -168,22 +172,46 @@ impl FrameWriter {
         let mut writer =
             ArrowWriter::try_new(file, self.schema.clone(), Some(self.properties.clone()))
                 .map_err(encode_error)?;
-        writer.write(&batch).map_err(encode_error)?;
+        // Slice by slice (one row group all the same, the same bytes): the Arrow columns of a
+        // whole frame were 48 bytes a particle on top of the run's peak.
+        // At least one batch: an empty frame is written as an empty batch, as it always was.
+        let mut start = 0;
+        loop {
+            let end = (start + SLICE_ROWS).min(particles.len());
+            let batch = self.batch(frame, time, particles, start..end);
+            writer.write(&batch).map_err(encode_error)?;
+            start = end;
+            if start == particles.len() {
+                break;
+            }
+        }
         let file = writer.into_inner().map_err(encode_error)?;
         file.commit().map_err(write_error)?;
         self.bytes_written += std::fs::metadata(&path).map_err(write_error)?.len();
         Ok(path)
     }
 
-    fn batch(&mut self, frame: u32, time: f64, particles: &Particles) -> RecordBatch {
-        let n = particles.len();
+    /// The row order: particles sorted by id.
+    fn sort_rows(&mut self, particles: &Particles) {
         self.order.clear();
-        self.order.extend(0..n as u32);
+        self.order.extend(0..particles.len() as u32);
         // Ids are unique: the sort is total, so the row order does not depend on how the
         // solver happened to permute the particles.
         let ids = &particles.id;
         self.order.sort_unstable_by_key(|&i| ids[i as usize]);
-        let order = &self.order;
+    }
+
+    /// Rows `rows` of the frame, in the order of [`Self::sort_rows`].
+    fn batch(
+        &self,
+        frame: u32,
+        time: f64,
+        particles: &Particles,
+        rows: std::ops::Range<usize>,
+    ) -> RecordBatch {
+        let n = rows.len();
+        let ids = &particles.id;
+        let order = &self.order[rows];
         let f32_of = |value: &dyn Fn(usize) -> f64| -> ArrayRef {
             Arc::new(Float32Array::from_iter_values(
                 order.iter().map(|&i| value(i as usize) as f32),

@@ -239,6 +239,7 @@ impl CellIndex {
             }
             chunk.candidates += total as u64;
             let base = chunk.indices.len();
+            chunk.reserve(total + LANE_PADDING);
             chunk.indices.resize(base + total + LANE_PADDING, 0);
             let mut written = 0;
             for &range in &active[..count] {

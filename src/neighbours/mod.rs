@@ -142,6 +142,18 @@ impl ListChunk {
         self.indices.clear();
         self.candidates = 0;
     }
+    /// Room for `additional` more indices, grown by an eighth of the capacity rather than
+    /// doubled: the lists are reused from step to step, so whatever capacity a chunk reaches is
+    /// held for the whole run, and doubling left up to half of it (a third of the lists' bytes
+    /// on average) unused.
+    fn reserve(&mut self, additional: usize) {
+        let needed = self.indices.len() + additional;
+        if needed > self.indices.capacity() {
+            let slack = self.indices.capacity() / 8;
+            self.indices
+                .reserve_exact(needed - self.indices.len() + slack);
+        }
+    }
     fn close_row(&mut self) {
         self.offsets.push(self.indices.len() as u32);
     }

@@ -28,18 +28,18 @@ pub struct MemoryEstimate {
 const PARTICLES: u64 = 4 + 24 + 24 + 8 + 8;
 /// `PermuteScratch`: one id, one vector and one scalar buffer.
 const PERMUTE_SCRATCH: u64 = 4 + 24 + 8;
-/// `Solver`: accelerations and old positions (3 × f64), keep flag, inverse density and
-/// pressure ratio (f64).
-const SOLVER: u64 = 24 + 24 + 1 + 8 + 8;
+/// `Solver`: accelerations (3 × f64), keep flag, inverse density and pressure ratio (f64). (A
+/// step's positions before the drift live in the permutation scratch.)
+const SOLVER: u64 = 24 + 1 + 8 + 8;
 /// The cell-index search: keys and radix scratch (u64); order, cell of each particle, lower
 /// offsets and cursor, upper offsets (u32); cell codes and starts (at most one cell per
 /// particle, u64 + u32); sorted positions (3 × f64).
 const SEARCH: u64 = 8 + 8 + 4 + 4 + 4 + 4 + 4 + 12 + 24;
-/// The frame writer: row order (u32), the Arrow columns (frame, id u32; time f64; 8 × f32) and
-/// about as much again for their Parquet encoding.
-const FRAME_WRITER: u64 = 4 + 2 * 48;
-/// The checkpoint: the particles' f64 state and the accelerations, serialised.
-const CHECKPOINT: u64 = PARTICLES + 24;
+/// The frame writer: row order (u32) and the row group's encoded pages, at most the 36 raw
+/// bytes of a row (measured 19); the Arrow columns are built a slice of rows at a time.
+const FRAME_WRITER: u64 = 4 + 36;
+/// The checkpoint: the accelerations, serialised (the particles stream through a small buffer).
+const CHECKPOINT: u64 = 24;
 /// The continuity equation's dρ/dt (f64).
 const CONTINUITY: u64 = 8;
 /// The kernel correction's 3 × 3 matrix (f64).
@@ -49,8 +49,9 @@ const KERNEL_CORRECTION: u64 = 72;
 /// starts in the checkpoint (2 × f64).
 const DFSPH: u64 = 8 * 8 + 24 + 16;
 /// Neighbour indices (u32, each pair in the lists of both its particles) per neighbour on the
-/// initial lattice, with half again for compression and the lists' growth slack.
-const LIST_BYTES_PER_NEIGHBOUR: f64 = 4.0 * 1.5;
+/// initial lattice, with a quarter again for compression and the lists' growth slack (an
+/// eighth: `neighbours::ListChunk::reserve`).
+const LIST_BYTES_PER_NEIGHBOUR: f64 = 4.0 * 1.25;
 
 /// The estimate for `scene` (see the module doc for what is counted).
 ///
@@ -84,7 +85,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_small_dam_needs_635_bytes_a_particle() {
+    fn the_small_dam_needs_449_bytes_a_particle() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/scenes/validation/small_dam.toml"
@@ -95,8 +96,8 @@ mod tests {
             estimate(&scene),
             MemoryEstimate {
                 particles: 250,
-                bytes_per_particle: 635,
-                bytes: 250 * 635,
+                bytes_per_particle: 449,
+                bytes: 250 * 449,
             }
         );
     }

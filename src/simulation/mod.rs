@@ -72,6 +72,8 @@ pub struct RunSummary {
     pub max_compression: f64,
     /// DFSPH's solves over this invocation's steps (`None` for WCSPH).
     pub solves: Option<SolveTotals>,
+    /// The process's peak resident memory, bytes (`None` where the system does not say).
+    pub peak_memory: Option<u64>,
 }
 
 /// DFSPH's solves summed over steps.
@@ -141,6 +143,12 @@ impl RunSummary {
                  divergence-free), density error reached {:.4} % mean, {:.4} % worst step",
                 100.0 * s.mean_density_error(),
                 100.0 * s.density_error_max
+            )
+        }) + &self.peak_memory.map_or_else(String::new, |bytes| {
+            format!(
+                ", peak memory {} ({} B/particle)",
+                crate::memory::format_bytes(bytes),
+                bytes / self.particles_initial.max(1) as u64
             )
         })
     }
@@ -321,7 +329,6 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         (particles, clock)
     };
     let particles_initial = particles.len();
-    let mut state_buffer = Vec::new();
     // Before the writer touches the output directory: the last check that can refuse the run
     // (the cell-index keys' bit budget for this many particles in this domain).
     let first = solver
@@ -371,7 +378,6 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             clock,
             particles,
             (solver, histories),
-            &mut state_buffer,
         )
     };
     if !options.resume {
@@ -451,6 +457,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         mean_neighbours: last.mean_neighbours(),
         max_compression,
         solves: (solves.steps > 0).then_some(solves),
+        peak_memory: crate::memory::peak_resident_memory(),
     };
     progress.finish(summary.line());
     Ok(summary)
@@ -535,10 +542,18 @@ fn save_checkpoint(
     clock: &Clock,
     particles: &Particles,
     (solver, (gauge_rows, load_rows)): (&Solver, (&[f64], &[f64])),
-    buffer: &mut Vec<u8>,
 ) -> Result<(), SimulationError> {
-    buffer.clear();
     let accelerations = solver.accelerations();
+    let warm_start = solver.warm_start();
+    // Sized exactly and freed after the save: kept from frame to frame it held 24 bytes a
+    // particle for the whole run.
+    let counts = 1 + 3 * accelerations.len() + 2 + gauge_rows.len() + load_rows.len();
+    let warm = if warm_start.is_empty() {
+        0
+    } else {
+        1 + warm_start.len()
+    };
+    let mut buffer = Vec::with_capacity(8 * (counts + warm));
     buffer.extend_from_slice(&(3 * accelerations.len() as u64).to_le_bytes());
     for a in accelerations {
         for c in a.iter() {
@@ -552,7 +567,6 @@ fn save_checkpoint(
         }
     }
     // DFSPH's warm starts; WCSPH writes none (its checkpoints stay as they were).
-    let warm_start = solver.warm_start();
     if !warm_start.is_empty() {
         buffer.extend_from_slice(&(warm_start.len() as u64).to_le_bytes());
         for v in &warm_start {
@@ -566,7 +580,7 @@ fn save_checkpoint(
         step: clock.step,
         removed: clock.removed,
         particles,
-        solver_state: buffer,
+        solver_state: &buffer,
     }
     .save(dir)?;
     Ok(())

@@ -124,7 +124,6 @@ pub struct Solver {
     domain_min: Vec3,
     domain_max: Vec3,
     acceleration: Vec<Vec3>,
-    old_positions: Vec<Vec3>,
     keep: Vec<bool>,
     permute_scratch: PermuteScratch,
     energy_chunks: Vec<f64>,
@@ -160,7 +159,6 @@ impl Solver {
             domain_min,
             domain_max,
             acceleration: Vec::new(),
-            old_positions: Vec::new(),
             keep: Vec::new(),
             permute_scratch: PermuteScratch::default(),
             energy_chunks: Vec::new(),
@@ -367,15 +365,17 @@ impl Solver {
         dt: f64,
         collider: &dyn Collider,
     ) -> (crate::collision::CollisionStats, (usize, usize)) {
-        self.old_positions.clear();
-        self.old_positions.extend_from_slice(&particles.position);
+        // The permutation's vector scratch is free until the next neighbour search.
+        let old_positions = self.permute_scratch.vectors();
+        old_positions.clear();
+        old_positions.extend_from_slice(&particles.position);
         particles
             .position
             .par_iter_mut()
             .zip(particles.velocity.par_iter())
             .for_each(|(x, v)| *x += v * dt);
         let collision = collider.resolve(
-            &self.old_positions,
+            old_positions,
             &mut particles.position,
             &mut particles.velocity,
             dt,
