@@ -239,9 +239,7 @@ fn hydrostatic_reference() -> Vec<(f64, f64)> {
 
 fn hydrostatic(push_out: Option<f64>) {
     let sb = Sandbox::new();
-    let mut text = std::fs::read_to_string(validation("hydrostatic.toml"))
-        .unwrap()
-        .replace("duration = 1.5", "duration = 1.0");
+    let mut text = std::fs::read_to_string(validation("hydrostatic.toml")).unwrap();
     if let Some(c) = push_out {
         text = text.replace(
             "method = \"distance\"",
@@ -285,44 +283,57 @@ fn hydrostatic(push_out: Option<f64>) {
     // Pressure against depth, in the interior: farther than d = h from the side walls (the distance
     // method acts there, and SPH's density is deficient near a wall without boundary particles),
     // more than 2 h above the lowest particle (the floor band) and more than 3 h below the top
-    // (the free surface's density deficiency reaches h, plus its ripple).
-    let last = all.last().unwrap();
-    let pressure = last.pressure.as_ref().unwrap();
-    let zs: Vec<f32> = last.position.iter().map(|p| p[2]).collect();
-    let top = zs.iter().cloned().fold(f32::MIN, f32::max) as f64;
-    let bottom = zs.iter().cloned().fold(f32::MAX, f32::min) as f64;
+    // (the free surface's density deficiency reaches h, plus its ripple). Pooled over the frames
+    // of the last half second: one frame's fit swings by ±15 % with the column's residual
+    // sloshing (measured frame by frame), which the mean over frames averages out.
+    let late: Vec<&FrameData> = all.iter().filter(|f| f.time >= 1.0 - 1e-9).collect();
+    assert!(late.len() >= 5, "{} frames after 1 s", late.len());
+    let (mut top, mut bottom) = (0.0, 0.0);
+    let mut interior: Vec<(f64, f64)> = Vec::new();
+    for frame in &late {
+        let pressure = frame.pressure.as_ref().unwrap();
+        let zs: Vec<f32> = frame.position.iter().map(|p| p[2]).collect();
+        let frame_top = zs.iter().cloned().fold(f32::MIN, f32::max) as f64;
+        let frame_bottom = zs.iter().cloned().fold(f32::MAX, f32::min) as f64;
+        top += frame_top / late.len() as f64;
+        bottom += frame_bottom / late.len() as f64;
+        interior.extend(
+            frame
+                .position
+                .iter()
+                .zip(pressure)
+                .filter(|(p, _)| {
+                    let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+                    x > h
+                        && x < 0.2 - h
+                        && y > h
+                        && y < 0.2 - h
+                        && z > frame_bottom + 2.0 * h
+                        && z < frame_top - 3.0 * h
+                })
+                .map(|(p, &pr)| (p[2] as f64, pr as f64)),
+        );
+    }
     // The free surface: half a spacing above the top particle centres (each stands for a cube).
     let surface = top + 0.5 * s;
-    let interior: Vec<(f64, f64)> = last
-        .position
-        .iter()
-        .zip(pressure)
-        .filter(|(p, _)| {
-            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
-            x > h
-                && x < 0.2 - h
-                && y > h
-                && y < 0.2 - h
-                && z > bottom + 2.0 * h
-                && z < top - 3.0 * h
-        })
-        .map(|(p, &pr)| (p[2] as f64, pr as f64))
-        .collect();
     assert!(
-        interior.len() > 100,
-        "{} interior particles",
-        interior.len()
+        interior.len() > 100 * late.len(),
+        "{} interior particles in {} frames",
+        interior.len(),
+        late.len()
     );
     let (slope, _) = least_squares(&interior);
     eprintln!(
         "hydrostatic: surface {surface:.4} m (column 0.4 m), dp/dz = {slope:.0} Pa/m (-ρ g = {:.0}), \
-         {} interior particles",
+         {} interior samples in {} frames",
         -rho0 * G,
-        interior.len()
+        interior.len(),
+        late.len()
     );
     // The gradient: -ρ g within 10 %. A WCSPH fluid at c = 28 m/s is compressed by ρ g H / c² ≈
     // 0.5 % at the floor (Tait), which changes ρ g by less than that; the rest is the lattice
-    // noise of the pressure (measured +5 % with c = 2 g / d).
+    // noise of the pressure (measured −2.6 % over the frames of 1-1.5 s with c = 2 g / d, the
+    // frames one by one between −15 % and +15 %).
     assert!(
         (slope / (-rho0 * G) - 1.0).abs() < 0.10,
         "dp/dz = {slope:.0} Pa/m, expected {:.0} ± 10 %",
