@@ -92,6 +92,17 @@
 //! hydrostatic column keeps its height, mean compression 0.016 % (the 0.1 % met) but
 //! peak 3.5 % (1 % asked), and it still churns at 0.6-0.9 m/s with the layers' pressure off
 //! `ρ g (H − z)` by tens of % (the acceptance tests in tests/dfsph.rs stay ignored).
+//! Where the churn comes from, measured on that column (2 s): with `max_time_step = 0.0005`
+//! (ten times more steps) it is no quieter, and the column *expands* (top 0.48 m, mean density
+//! −16.6 %): the divergence-free solve, whose residual only counts compression, turns velocity
+//! noise into expansion a step at a time (at those steps, without its warm start −10.7 %;
+//! without the solve −0.16 %, but still 0.16 m/s); so the one-sided solves rectify, and the
+//! constant-density solve alone churns too. A projected Jacobi iteration (two-sided residual,
+//! the total `κ` clamped at 0, as IISPH does) diverges at ω = 0.7 and stalls at 0.038 % at ω =
+//! 0.5 within 3 000 iterations; the cubic spline in place of poly6 stops the constant-density
+//! solve at its iteration limit within 15 steps. What is left to try: a complementarity solver
+//! that converges (projected Gauss-Seidel with a colouring, or MPRGP). Heavier viscosity (2
+//! Pa·s) halves the speeds (0.1 m/s) but does not settle the column.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
