@@ -88,6 +88,21 @@ impl Kernels {
         r_vec * self.spiky_gradient_factor(r)
     }
 
+    /// `945 / (32 π h⁹)`, 1/m⁹: the poly6 gradient is `−c (h² − r²)² r⃗` (for lanes of pairs).
+    pub fn poly6_gradient_coefficient(&self) -> f64 {
+        self.poly6_gradient
+    }
+
+    /// `45 / (π h⁶)`, 1/m⁶: the spiky gradient factor is `−c (h − r)² / r`.
+    pub fn spiky_gradient_coefficient(&self) -> f64 {
+        self.spiky_gradient
+    }
+
+    /// `45 / (π h⁶)`, 1/m⁶: the viscosity Laplacian is `c (h − r)`.
+    pub fn viscosity_laplacian_coefficient(&self) -> f64 {
+        self.viscosity_laplacian
+    }
+
     /// Viscosity-kernel Laplacian at distance `r`.
     #[inline(always)]
     pub fn viscosity_laplacian(&self, r: f64) -> f64 {

@@ -245,7 +245,7 @@ fn grid_without_volume_map_is_refused_with_one_command() {
 }
 
 /// 0.1 × 0.1 × 0.2 m of water at a spacing of 0.1 mm: 2 × 10⁹ particles, inside the 32-bit
-/// id limit, about 836 GiB. Refused from the count before any particle, mesh or grid is
+/// id limit, about 821 GiB. Refused from the count before any particle, mesh or grid is
 /// loaded (an allocation of 48 GB for the positions alone used to abort with exit 134).
 #[test]
 fn a_scene_too_large_for_memory_is_refused_before_allocating() {
@@ -260,7 +260,7 @@ fn a_scene_too_large_for_memory_is_refused_before_allocating() {
         &simulate(&sb, &scene, "out", &g, &[]),
         &[
             "2000000000 particles",
-            "would need about 836.3 GiB",
+            "would need about 821.4 GiB",
             "over --max-memory",
             "particle_spacing",
         ],

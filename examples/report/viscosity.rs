@@ -248,7 +248,8 @@ fn write_section(
         // alone must reach the closed-form steady profile of the lattice (measured within
         // 0.04 % of u_max at 8–40 layers; 0.2 % leaves room for the shear distortion of the
         // lattice and still catches a viscosity off by a tenth of the 2 % lattice error), and
-        // the ghosts must keep every layer uniform (measured spread ≈ 3e-13 of u_max, rounding).
+        // the ghosts must keep every layer uniform (measured spread 6e-9 of u_max: the force
+        // pass's f32 pair terms; broken ghosts would show percents).
         if walls == Walls::Mirror && CASES[*case].2 == 0.0 && measured_against_prediction > 2e-3 {
             return Err(format!(
                 "{label}, {} layers: the steady profile is {} of u_max off the lattice \
@@ -257,7 +258,7 @@ fn write_section(
                 percent(measured_against_prediction)
             ));
         }
-        if r.layer_spread > 1e-9 {
+        if r.layer_spread > 1e-6 {
             return Err(format!(
                 "{label}, {} layers: velocities within a layer differ by {:.1e} of u_max: the \
                  periodic ghosts are broken",

@@ -28,9 +28,9 @@ pub struct MemoryEstimate {
 const PARTICLES: u64 = 4 + 24 + 24 + 8 + 8;
 /// `PermuteScratch`: one id, one vector and one scalar buffer.
 const PERMUTE_SCRATCH: u64 = 4 + 24 + 8;
-/// `Solver`: accelerations (3 × f64), keep flag, inverse density and pressure ratio (f64). (A
-/// step's positions before the drift live in the permutation scratch.)
-const SOLVER: u64 = 24 + 1 + 8 + 8;
+/// `Solver`: accelerations (3 × f64), keep flag, inverse density (f64). (A step's positions
+/// before the drift live in the permutation scratch.)
+const SOLVER: u64 = 24 + 1 + 8;
 /// The cell-index search: keys and radix scratch (u64); order, cell of each particle, lower
 /// offsets and cursor, upper offsets (u32); cell codes and starts (at most one cell per
 /// particle, u64 + u32); sorted positions (3 × f64).
@@ -85,7 +85,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_small_dam_needs_449_bytes_a_particle() {
+    fn the_small_dam_needs_441_bytes_a_particle() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/scenes/validation/small_dam.toml"
@@ -96,8 +96,8 @@ mod tests {
             estimate(&scene),
             MemoryEstimate {
                 particles: 250,
-                bytes_per_particle: 449,
-                bytes: 250 * 449,
+                bytes_per_particle: 441,
+                bytes: 250 * 441,
             }
         );
     }

@@ -707,8 +707,7 @@ impl Solver {
         dfsph: &mut Dfsph,
     ) {
         self.acceleration.resize(particles.len(), Vec3::zeros());
-        self.quotients
-            .update(&particles.density, &dfsph.zero_pressure);
+        self.quotients.update(&particles.density);
         let state = muller2003::State {
             lists: self.search.lists(),
             positions: &particles.position,

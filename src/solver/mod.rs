@@ -454,8 +454,7 @@ impl Solver {
         }
         let lists = self.search.lists();
         self.acceleration.resize(particles.len(), Vec3::zeros());
-        self.quotients
-            .update(&particles.density, &particles.pressure);
+        self.quotients.update(&particles.density);
         let state = muller2003::State {
             lists,
             positions: &particles.position,

@@ -29,7 +29,16 @@
 //! 1 % density excess, explained there), where the printed form would give about twice that.
 //!
 //! Cost per pair: one square root and one division (shared by `1/r` and the artificial
-//! viscosity's `1/(r² + ε)`); `1/ρ_j` and `p_j/ρ_j` are computed once per particle.
+//! viscosity's `1/(r² + ε)`); `1/ρ_j` is computed once per particle.
+//!
+//! Precision (a measured choice): the force pass's pair terms are single precision, eight
+//! neighbours at a time in SIMD lanes, from differences taken in f64 and summed in f64; the
+//! density, the positions, velocities and the sums stay f64. Against the all-f64 pass: 0.76 of
+//! the wall time of a 107 200-particle dam break (`simulate` as a process, median of 7 paired
+//! runs); the quick validation report's figures are the same to their printed digits where the
+//! distance method is not involved and within the run-to-run noise where it is (the
+//! hydrostatic column's dp/dz, pooled over four half-second windows and three perturbed
+//! scenes, +1.1 % against +3.5 % with f64, the windows themselves spreading by ±10 %).
 //! What it does not do: find neighbours (`neighbours`), or integrate in time (`solver`).
 
 use super::parameters::FluidParameters;
@@ -37,6 +46,7 @@ use crate::geometry::Vec3;
 use crate::kernels::Kernels;
 use crate::neighbours::NeighbourLists;
 use rayon::prelude::*;
+use wide::{f32x8, f64x4};
 
 /// Per-particle quotients the pair loop of the force pass would otherwise divide for again
 /// and again (once per particle instead of once per pair).
@@ -44,8 +54,6 @@ use rayon::prelude::*;
 pub(crate) struct Quotients {
     /// `1 / ρ_j`.
     inverse_density: Vec<f64>,
-    /// `p_j / ρ_j`.
-    pressure_ratio: Vec<f64>,
 }
 
 impl Quotients {
@@ -54,16 +62,11 @@ impl Quotients {
         &self.inverse_density
     }
 
-    pub fn update(&mut self, density: &[f64], pressure: &[f64]) {
+    pub fn update(&mut self, density: &[f64]) {
         density
             .par_iter()
             .map(|rho| 1.0 / rho)
             .collect_into_vec(&mut self.inverse_density);
-        pressure
-            .par_iter()
-            .zip(self.inverse_density.par_iter())
-            .map(|(p, inv)| p * inv)
-            .collect_into_vec(&mut self.pressure_ratio);
     }
 }
 
@@ -258,6 +261,16 @@ pub(crate) fn density_rates(
         .for_each(|(i, rate)| *rate = row(i));
 }
 
+/// Eq 10 for particle `i`. The pair terms are computed in single precision, eight neighbours
+/// at a time in SIMD lanes (`wide::f32x8`), from the differences `x_i − x_j`, `v_i − v_j` taken
+/// in f64 (so their precision does not depend on how far the particles are from the origin),
+/// and summed in f64. Every pair term of pressure, viscosity and artificial viscosity is the
+/// same f32 expression of `i` and `j` in either order (`(p_i + p_j) (1/ρ_i · 1/ρ_j)`, and
+/// `x_ji = −x_ij` exactly), so the term of `j` on `i` is exactly minus that of `i` on `j`, and
+/// f64 sums keep the momentum to f64 round-off (tests/sph_physics.rs). Each lane sums every
+/// eighth neighbour in ascending order and the lanes are added in a fixed order: the result
+/// does not depend on the thread count. A block that is not full pads its lanes with zero
+/// differences and no density, which add nothing (`r = 0` has no gradient term).
 #[inline(always)]
 fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
     t: &ForceTerms,
@@ -268,62 +281,107 @@ fn acceleration_of<const TENSION: bool, const ARTIFICIAL: bool>(
     let x_i = s.positions[i];
     let v_i = s.velocities[i];
     let inverse_rho_i = s.quotients.inverse_density[i];
-    let p_i = s.pressure[i];
+    let splat = f32x8::splat;
+    let h = splat(k.support_radius as f32);
+    let h2 = splat(k.support_radius_sq as f32);
+    let p_i = splat(s.pressure[i] as f32);
+    let inv_i = splat(inverse_rho_i as f32);
+    let spiky = splat(-k.spiky_gradient_coefficient() as f32);
+    let viscous = splat(k.viscosity_laplacian_coefficient() as f32);
+    let poly6 = splat(-k.poly6_gradient_coefficient() as f32);
     // Pressure and artificial viscosity both act along x_ij: one scalar per pair, one sum.
-    let mut radial_sum = Vec3::zeros();
-    let mut viscosity_sum = Vec3::zeros();
-    let mut normal = Vec3::zeros();
-    let mut curvature = if TENSION {
-        k.poly6_laplacian(0.0) * inverse_rho_i
-    } else {
-        0.0
-    };
-    for &j in s.lists.neighbours(i) {
-        let j = j as usize;
-        let x_ij = x_i - s.positions[j];
-        let r_sq = x_ij.norm_squared();
-        let inverse_rho_j = s.quotients.inverse_density[j];
+    let mut radial_sum = [f64x4::ZERO; 3];
+    let mut viscosity_sum = [f64x4::ZERO; 3];
+    let mut normal = [f64x4::ZERO; 3];
+    let mut curvature = f64x4::ZERO;
+    for block in s.lists.neighbours(i).chunks(8) {
+        let mut x_ij = [[0f32; 8]; 3];
+        let mut v_ij = [[0f32; 8]; 3];
+        let mut inv_j = [0f32; 8];
+        let mut p_j = [0f32; 8];
+        for (l, &j) in block.iter().enumerate() {
+            let j = j as usize;
+            let (dx, dv) = (x_i - s.positions[j], v_i - s.velocities[j]);
+            for a in 0..3 {
+                x_ij[a][l] = dx[a] as f32;
+                v_ij[a][l] = dv[a] as f32;
+            }
+            inv_j[l] = s.quotients.inverse_density[j] as f32;
+            p_j[l] = s.pressure[j] as f32;
+        }
+        let x_ij = x_ij.map(f32x8::new);
+        let v_ij = v_ij.map(f32x8::new);
+        let (inv_j, p_j) = (f32x8::new(inv_j), f32x8::new(p_j));
+        let r_sq = x_ij[0] * x_ij[0] + x_ij[1] * x_ij[1] + x_ij[2] * x_ij[2];
         if TENSION {
-            normal += k.poly6_gradient(&x_ij, r_sq) * inverse_rho_j;
-            curvature += k.poly6_laplacian(r_sq) * inverse_rho_j;
+            let d = h2 - r_sq;
+            let g = poly6 * d * d * inv_j;
+            for a in 0..3 {
+                add_lanes(&mut normal[a], x_ij[a] * g);
+            }
+            let laplacian = poly6 * d * (splat(3.0) * h2 - splat(7.0) * r_sq) * inv_j;
+            add_lanes(&mut curvature, laplacian);
         }
-        // Coincident particles have no direction between them: no gradient term.
-        if r_sq == 0.0 {
-            continue;
-        }
+        // Coincident particles (and the padding) have no direction between them: no gradient
+        // term, no viscosity.
+        let apart = r_sq.simd_gt(f32x8::ZERO);
         let r = r_sq.sqrt();
-        let v_j = s.velocities[j];
-        // (p_i + p_j) / (ρ_i ρ_j) without a division per pair.
-        let mut coefficient = (p_i * inverse_rho_j + s.quotients.pressure_ratio[j]) * inverse_rho_i;
+        let inverse_rho_ij = inv_i * inv_j;
+        let mut coefficient = (p_i + p_j) * inverse_rho_ij;
         let inverse_r = if ARTIFICIAL {
             // One division gives both 1/r and 1/(r² + ε h²).
-            let softened = r_sq + t.epsilon;
-            let q = 1.0 / (r * softened);
-            let approach = (v_i - v_j).dot(&x_ij).min(0.0);
-            let mean_inverse_rho = 0.5 * (inverse_rho_i + inverse_rho_j);
-            coefficient -= t.artificial * approach * (r * q) * mean_inverse_rho;
+            let softened = r_sq + splat(t.epsilon as f32);
+            let q = f32x8::ONE / (r * softened);
+            let approach =
+                (v_ij[0] * x_ij[0] + v_ij[1] * x_ij[1] + v_ij[2] * x_ij[2]).min(f32x8::ZERO);
+            let mean_inverse_rho = splat(0.5) * (inv_i + inv_j);
+            coefficient -= splat(t.artificial as f32) * approach * (r * q) * mean_inverse_rho;
             softened * q
         } else {
-            1.0 / r
+            f32x8::ONE / r
         };
-        radial_sum += x_ij * (k.spiky_gradient_factor_with_inverse(r, inverse_r) * coefficient);
-        viscosity_sum += (v_j - v_i) * (k.viscosity_laplacian(r) * inverse_rho_j);
+        let d = h - r;
+        let factor = apart.bitselect(spiky * d * d * inverse_r * coefficient, f32x8::ZERO);
+        let laplacian = apart.bitselect(viscous * d * inverse_rho_ij, f32x8::ZERO);
+        for a in 0..3 {
+            add_lanes(&mut radial_sum[a], x_ij[a] * factor);
+            // v_j − v_i
+            add_lanes(&mut viscosity_sum[a], -(v_ij[a] * laplacian));
+        }
     }
+    let total = |v: [f64x4; 3]| Vec3::new(sum_lanes(v[0]), sum_lanes(v[1]), sum_lanes(v[2]));
+    let (radial_sum, viscosity_sum) = (total(radial_sum), total(viscosity_sum));
     let m = t.mass;
     let gradient = match s.correction {
         Some(correction) => correction[i] * radial_sum * m,
         None => radial_sum * t.scaled_mass,
     };
-    let mut acceleration = t.gravity - gradient + viscosity_sum * (t.viscosity * m * inverse_rho_i);
+    let mut acceleration = t.gravity - gradient + viscosity_sum * (t.viscosity * m);
     if TENSION {
-        normal *= m;
-        curvature *= m;
+        let normal = total(normal) * m;
+        let curvature = (k.poly6_laplacian(0.0) * inverse_rho_i + sum_lanes(curvature)) * m;
         let length = normal.norm();
         if length > t.tension_threshold && length > 0.0 {
             acceleration -= normal * (t.tension_coefficient * curvature / length * inverse_rho_i);
         }
     }
     acceleration
+}
+
+/// Adds eight f32 lanes into four f64 lanes (lane `l` into `l % 4`), exactly: an f32 converts
+/// to f64 without rounding.
+#[inline(always)]
+fn add_lanes(sum: &mut f64x4, lanes: f32x8) {
+    let v = lanes.to_array();
+    *sum += f64x4::new([v[0] as f64, v[1] as f64, v[2] as f64, v[3] as f64]);
+    *sum += f64x4::new([v[4] as f64, v[5] as f64, v[6] as f64, v[7] as f64]);
+}
+
+/// The lanes' sum in a fixed order.
+#[inline(always)]
+fn sum_lanes(v: f64x4) -> f64 {
+    let [a, b, c, d] = v.to_array();
+    (a + b) + (c + d)
 }
 
 #[cfg(test)]
@@ -363,7 +421,7 @@ mod tests {
         let velocities = vec![Vec3::zeros(); positions.len()];
         let mut acceleration = vec![Vec3::zeros(); positions.len()];
         let mut quotients = Quotients::default();
-        quotients.update(&density, &pressure);
+        quotients.update(&density);
         let state = State {
             lists: &lists,
             positions: &positions,
