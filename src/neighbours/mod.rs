@@ -147,11 +147,9 @@ impl ListChunk {
     /// held for the whole run, and doubling left up to half of it (a third of the lists' bytes
     /// on average) unused.
     fn reserve(&mut self, additional: usize) {
-        let needed = self.indices.len() + additional;
-        if needed > self.indices.capacity() {
+        if self.indices.len() + additional > self.indices.capacity() {
             let slack = self.indices.capacity() / 8;
-            self.indices
-                .reserve_exact(needed - self.indices.len() + slack);
+            self.indices.reserve_exact(additional + slack);
         }
     }
     fn close_row(&mut self) {

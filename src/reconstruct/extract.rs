@@ -151,8 +151,7 @@ fn edge_vertex(
     let index = out.keys.len() as u32;
     out.keys.push(edge_key(global, axis));
     out.positions.push(grid.origin + position * grid.cell);
-    out.normals
-        .push([normal.x as f32, normal.y as f32, normal.z as f32]);
+    out.normals.push(normal.cast::<f32>().into());
     slots.slots[slot] = index;
     slots.touched.push(slot);
     index

@@ -303,10 +303,7 @@ pub fn reconstruct_surface(
         normals,
         triangles,
     } = mesh;
-    let positions = positions
-        .iter()
-        .map(|v| [v.x as f32, v.y as f32, v.z as f32])
-        .collect();
+    let positions = positions.iter().map(|v| v.cast::<f32>().into()).collect();
     let surface = SurfaceMesh {
         positions,
         normals,

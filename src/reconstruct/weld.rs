@@ -155,7 +155,7 @@ pub fn fill_missing_normals(mesh: &mut WorkMesh) {
             } else {
                 Vec3::new(0.0, 0.0, 1.0)
             };
-            *normal = [unit.x as f32, unit.y as f32, unit.z as f32];
+            *normal = unit.cast::<f32>().into();
         }
     }
 }
