@@ -140,8 +140,8 @@ bench-splashsurf: $(SPLASHSURF)
 	FLOODSPH_SPLASHSURF=$(SPLASHSURF) $(CARGO) bench --bench splashsurf
 
 # The validation report: docs/report.md, its PNG plots and the CSV behind each
-# (examples/report/: the cases; tools/report_plots.py: the plots). 40 minutes of cases on an idle
-# 2-core AMD EPYC (2 383 s, of which lobovsky 510 s and the city flood at four spacings 713 s),
+# (examples/report/: the cases; tools/report_plots.py: the plots). 35 minutes of cases on an idle
+# 2-core AMD EPYC (2 084 s, of which lobovsky 483 s and the city flood at four spacings 483 s),
 # plus the first build of splashsurf. Run it on an otherwise idle machine, since its wall times
 # are published.
 report: build venv $(SPLASHSURF)

@@ -99,10 +99,21 @@
 //! without the solve −0.16 %, but still 0.16 m/s); so the one-sided solves rectify, and the
 //! constant-density solve alone churns too. A projected Jacobi iteration (two-sided residual,
 //! the total `κ` clamped at 0, as IISPH does) diverges at ω = 0.7 and stalls at 0.038 % at ω =
-//! 0.5 within 3 000 iterations; the cubic spline in place of poly6 stops the constant-density
-//! solve at its iteration limit within 15 steps. What is left to try: a complementarity solver
-//! that converges (projected Gauss-Seidel with a colouring, or MPRGP). Heavier viscosity (2
-//! Pa·s) halves the speeds (0.1 m/s) but does not settle the column.
+//! 0.5 within 3 000 iterations. Heavier viscosity (2 Pa·s) halves the speeds (0.1 m/s) but does
+//! not settle the column.
+//! The kernel is the first cause, measured with an independent NumPy DFSPH that follows
+//! SPlisHSPlasH's solver on the same column with boundary particles (not kept in the repo):
+//! with poly6 and its gradient it expands as ours does (top 0.45 m, mean density −13 % at 2 s,
+//! 0.2 m/s that does not decay); with the cubic spline it keeps its height and density (−0.05
+//! %) and its speeds decay (0.29 → 0.11 m/s rms over 2 s) at 45 iterations per step. Here, the
+//! cubic spline in the solves and the walls' pseudo-particle (3 s of the column, 1 000
+//! iterations allowed): the mean signed density of the frames −0.1 % against −7.5 % with poly6,
+//! top 0.40 m, speeds halved (0.4 m/s at most), but they do not decay (0.11 → 0.16 m/s rms) and
+//! the constant-density solve takes 61 iterations per step (2.4 with poly6, which converges
+//! quickly because the expanded column is mostly below ρ0). Without gravity the column is
+//! quiet (0.014 m/s rms from the initial lattice's 0.4 % wall compression). What is left: the
+//! cubic spline throughout with a wall pseudo-particle made for it (this one's density profile
+//! is the spiky kernel's), and a faster solve (the 61 iterations), then the churn.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
