@@ -356,6 +356,28 @@ fn file_round_trip_and_refusals() {
     let mapped_path = dir.path().join("mapped.grid");
     mapped.save(&mapped_path).unwrap();
     assert_eq!(DistanceGrid::load(&mapped_path).unwrap(), mapped);
+    // Without the map (reconstruct's load): the same grid less its map, and the map behind a
+    // checksum of its own, so that damage there stops `load` but not a load that skips it.
+    assert_eq!(
+        DistanceGrid::load_without_volume_map(&mapped_path).unwrap(),
+        *grid
+    );
+    let mut damaged_map = std::fs::read(&mapped_path).unwrap();
+    let last = damaged_map.len() - 1;
+    damaged_map[last] ^= 0x10;
+    std::fs::write(&mapped_path, &damaged_map).unwrap();
+    let e = DistanceGrid::load(&mapped_path).unwrap_err().to_string();
+    assert!(e.contains("volume map checksum mismatch"), "{e}");
+    assert_eq!(
+        DistanceGrid::load_without_volume_map(&mapped_path).unwrap(),
+        *grid
+    );
+    damaged_map[300] ^= 0x10;
+    std::fs::write(&mapped_path, &damaged_map).unwrap();
+    let e = DistanceGrid::load_without_volume_map(&mapped_path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("corrupted (checksum mismatch)"), "{e}");
     loaded
         .check_built_from(&small_city(), grid.params())
         .unwrap();
@@ -380,6 +402,9 @@ fn file_round_trip_and_refusals() {
         std::fs::write(&p, data).unwrap();
         let e = DistanceGrid::load(&p).unwrap_err().to_string();
         assert!(e.contains(needle), "{name}: {e}");
+        // The same refusal from the load that skips the volume map.
+        let skipping = DistanceGrid::load_without_volume_map(&p).unwrap_err();
+        assert_eq!(skipping.to_string(), e);
         assert!(e.contains("rebuild it with `preprocess MESH -o"), "{e}");
         assert!(e.contains(name), "{e}");
     };
@@ -398,7 +423,7 @@ fn file_round_trip_and_refusals() {
     damaged(
         "version.grid",
         &version,
-        "grid format version 3 expected, found 2",
+        "grid format version 4 expected, found 2",
     );
     let mut longer = bytes.clone();
     longer.extend_from_slice(b"junk");
@@ -419,7 +444,7 @@ fn file_round_trip_and_refusals() {
     );
     let mut index = bytes.clone();
     let vertices = u64::from_le_bytes(bytes[176..184].try_into().unwrap()) as usize;
-    let first_index = 208 + 24 * vertices;
+    let first_index = floodsph::distance_grid::file::HEADER_LEN + 24 * vertices;
     index[first_index..first_index + 4].copy_from_slice(&u32::MAX.to_le_bytes());
     damaged(
         "index.grid",

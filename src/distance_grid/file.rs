@@ -19,10 +19,11 @@ use std::path::Path;
 
 /// First 8 bytes of a grid file.
 pub const MAGIC: [u8; 8] = *b"FSPHGRID";
-/// The format version this build reads and writes.
-pub const VERSION: u32 = 3;
+/// The format version this build reads and writes (4: the volume map behind a checksum of its
+/// own, so that a stage that does not need it skips it unread).
+pub const VERSION: u32 = 4;
 /// Bytes before the payload arrays.
-pub const HEADER_LEN: usize = 208;
+pub const HEADER_LEN: usize = 248;
 /// Offset of the first byte covered by the checksum.
 const CHECKED_FROM: usize = 48;
 
@@ -34,15 +35,22 @@ impl DistanceGrid {
             path: path.to_path_buf(),
             source,
         };
+        // The map's checksum is in the header, which the file's checksum covers: hash the map
+        // first, then everything else.
         let mut hasher = blake3::Hasher::new();
-        self.write_checked(&mut hasher).map_err(io_error)?;
+        self.write_map(&mut hasher).map_err(io_error)?;
+        let map_checksum = *hasher.finalize().as_bytes();
+        let mut hasher = blake3::Hasher::new();
+        self.write_checked(&mut hasher, &map_checksum)
+            .map_err(io_error)?;
         let checksum = hasher.finalize();
         write_atomically(path, |file| {
             file.write_all(&MAGIC)?;
             file.write_all(&VERSION.to_le_bytes())?;
             file.write_all(&(HEADER_LEN as u32).to_le_bytes())?;
             file.write_all(checksum.as_bytes())?;
-            self.write_checked(file)
+            self.write_checked(file, &map_checksum)?;
+            self.write_map(file)
         })
         .map_err(io_error)
     }
@@ -53,7 +61,7 @@ impl DistanceGrid {
             faces: self.mesh.triangles.len() as u64,
             bricks: self.brick_keys.len() as u64,
             candidates: self.candidates.len() as u64,
-        }) + 32
+        }) + 24
             + self.mesh_report.as_ref().map_or(0, |r| r.len() as u64)
             + self.winding_sign.as_ref().map_or(0, |s| {
                 8 * s.cells().len() as u64 + 72 * s.closure().len() as u64
@@ -61,8 +69,8 @@ impl DistanceGrid {
             + self.volume_map.as_ref().map_or(0, map_layer_len)
     }
 
-    /// Everything from byte 48 on: the rest of the header, then the arrays.
-    fn write_checked(&self, w: &mut impl Write) -> io::Result<()> {
+    /// Everything from byte 48 to the volume map: the rest of the header, then the arrays.
+    fn write_checked(&self, w: &mut impl Write, map_checksum: &[u8; 32]) -> io::Result<()> {
         let mut header = Vec::with_capacity(HEADER_LEN - CHECKED_FROM);
         header.extend_from_slice(&self.payload_len().to_le_bytes());
         header.extend_from_slice(&self.mesh_hash);
@@ -84,6 +92,14 @@ impl DistanceGrid {
         ] {
             header.extend_from_slice(&(n as u64).to_le_bytes());
         }
+        header.extend_from_slice(
+            &self
+                .volume_map
+                .as_ref()
+                .map_or(0, map_layer_len)
+                .to_le_bytes(),
+        );
+        header.extend_from_slice(map_checksum);
         debug_assert_eq!(header.len(), HEADER_LEN - CHECKED_FROM);
         w.write_all(&header)?;
         let mut buffer = Vec::with_capacity(1 << 16);
@@ -114,34 +130,37 @@ impl DistanceGrid {
         write_chunked(w, &mut buffer, cells.iter().map(|c| c.to_le_bytes()))?;
         w.write_all(&(closure.len() as u64).to_le_bytes())?;
         write_f64s(w, &mut buffer, vec3s(closure.iter().flatten()))?;
-        match &self.volume_map {
-            None => w.write_all(&0u64.to_le_bytes())?,
-            Some(map) => {
-                w.write_all(&map_layer_len(map).to_le_bytes())?;
-                w.write_all(&map.support_radius().to_le_bytes())?;
-                let side: u64 = match map.fluid_side() {
-                    None => 0,
-                    Some(FluidSide::Outside) => 1,
-                    Some(FluidSide::Inside) => 2,
-                };
-                w.write_all(&side.to_le_bytes())?;
-                for n in [map.slot_map().len(), map.cells().len(), map.values().len()] {
-                    w.write_all(&(n as u64).to_le_bytes())?;
-                }
-                write_u32s(w, &mut buffer, map.slot_map().iter().copied())?;
-                let cells = map.cells().iter().flat_map(|c| {
-                    let order = match c.order {
-                        ResidualOrder::None => 0u32,
-                        ResidualOrder::Linear => 1,
-                        ResidualOrder::Quadratic => 2,
-                    };
-                    let flags = c.full as u32 | order << 8;
-                    [c.planes[0], c.planes[1], c.planes[2], flags, c.residual]
-                });
-                write_u32s(w, &mut buffer, cells)?;
-                write_chunked(w, &mut buffer, map.values().iter().map(|v| v.to_le_bytes()))?;
-            }
+        Ok(())
+    }
+
+    /// The volume map layer (nothing without a map).
+    fn write_map(&self, w: &mut impl Write) -> io::Result<()> {
+        let Some(map) = &self.volume_map else {
+            return Ok(());
+        };
+        let mut buffer = Vec::with_capacity(1 << 16);
+        w.write_all(&map.support_radius().to_le_bytes())?;
+        let side: u64 = match map.fluid_side() {
+            None => 0,
+            Some(FluidSide::Outside) => 1,
+            Some(FluidSide::Inside) => 2,
+        };
+        w.write_all(&side.to_le_bytes())?;
+        for n in [map.slot_map().len(), map.cells().len(), map.values().len()] {
+            w.write_all(&(n as u64).to_le_bytes())?;
         }
+        write_u32s(w, &mut buffer, map.slot_map().iter().copied())?;
+        let cells = map.cells().iter().flat_map(|c| {
+            let order = match c.order {
+                ResidualOrder::None => 0u32,
+                ResidualOrder::Linear => 1,
+                ResidualOrder::Quadratic => 2,
+            };
+            let flags = c.full as u32 | order << 8;
+            [c.planes[0], c.planes[1], c.planes[2], flags, c.residual]
+        });
+        write_u32s(w, &mut buffer, cells)?;
+        write_chunked(w, &mut buffer, map.values().iter().map(|v| v.to_le_bytes()))?;
         Ok(())
     }
 
@@ -158,72 +177,73 @@ impl DistanceGrid {
         })
     }
 
+    /// [`load`](Self::load) without the volume map, which is neither read nor checked: for
+    /// `reconstruct`, which only asks for nearest faces. The map is most of a volume-map grid
+    /// (250 of the city's 296 MiB), and reading it was most of a one-frame `reconstruct` (1.3 of
+    /// 1.5 s).
+    pub fn load_without_volume_map(path: impl AsRef<Path>) -> Result<DistanceGrid, GridError> {
+        use std::io::Read;
+        let path = path.as_ref();
+        let read_error = |source| GridError::Read {
+            path: path.to_path_buf(),
+            source,
+        };
+        let format_error = |what| GridError::Format {
+            path: path.to_path_buf(),
+            what,
+        };
+        let mut file = std::fs::File::open(path).map_err(read_error)?;
+        let file_len = file.metadata().map_err(read_error)?.len();
+        // The header, then everything before the map, with the same refusals as `load`.
+        let mut bytes = Vec::new();
+        (&mut file)
+            .take(HEADER_LEN as u64)
+            .read_to_end(&mut bytes)
+            .map_err(read_error)?;
+        let header = check_header(&bytes, file_len).map_err(format_error)?;
+        let checked_end = checked_end(&header, file_len).map_err(format_error)?;
+        (&mut file)
+            .take(checked_end - HEADER_LEN as u64)
+            .read_to_end(&mut bytes)
+            .map_err(read_error)?;
+        check_sum(&bytes, &header.checksum).map_err(format_error)?;
+        Self::parse_checked(&bytes, false).map_err(format_error)
+    }
+
     /// Parses the bytes of a grid file; the error says what is wrong with them.
     pub fn from_bytes(bytes: &[u8]) -> Result<DistanceGrid, String> {
-        if bytes.len() < 12 || bytes[..8] != MAGIC {
-            if bytes.len() < 8 && MAGIC.starts_with(bytes) {
-                return Err(truncated(HEADER_LEN as u64, bytes.len()));
-            }
-            if bytes.len() >= 8 && bytes[..8] == MAGIC {
-                return Err(truncated(HEADER_LEN as u64, bytes.len()));
-            }
-            return Err("not a floodsph grid file (bad magic number)".into());
+        let file_len = bytes.len() as u64;
+        let header = check_header(bytes, file_len)?;
+        let end = checked_end(&header, file_len)? as usize;
+        check_sum(&bytes[..end], &header.checksum)?;
+        if blake3::hash(&bytes[end..]).as_bytes() != &header.map_checksum {
+            return Err("corrupted (volume map checksum mismatch)".into());
         }
-        let mut header = Reader { bytes, at: 8 };
-        let version = header.u32();
-        if version != VERSION {
-            return Err(format!(
-                "grid format version {VERSION} expected, found {version}"
-            ));
-        }
-        if bytes.len() < HEADER_LEN {
-            return Err(truncated(HEADER_LEN as u64, bytes.len()));
-        }
-        let header_len = header.u32() as usize;
-        if header_len != HEADER_LEN {
-            return Err(format!(
-                "corrupted header (header length {header_len}, expected {HEADER_LEN})"
-            ));
-        }
-        let checksum: [u8; 32] = header.array();
-        let stated_payload = header.u64();
-        let mesh_hash: [u8; 32] = header.array();
-        let params_hash: [u8; 32] = header.array();
-        let params = GridParams {
-            cell_size: header.f64(),
-            band: header.f64(),
-        };
-        let origin = Vec3::new(header.f64(), header.f64(), header.f64());
-        let dims = [header.u32(), header.u32(), header.u32()];
-        let brick = header.u32();
-        let counts = Counts {
-            vertices: header.u64(),
-            faces: header.u64(),
-            bricks: header.u64(),
-            candidates: header.u64(),
-        };
-        debug_assert_eq!(header.at, HEADER_LEN);
-        let expected = (HEADER_LEN as u64).saturating_add(stated_payload);
-        if (bytes.len() as u64) < expected {
-            return Err(truncated(expected, bytes.len()));
-        }
-        if blake3::hash(&bytes[CHECKED_FROM..]).as_bytes() != &checksum {
-            return Err(if bytes.len() as u64 > expected {
-                format!(
-                    "{} bytes of trailing garbage after the grid",
-                    bytes.len() as u64 - expected
-                )
-            } else {
-                "corrupted (checksum mismatch)".into()
-            });
-        }
+        Self::parse_checked(bytes, true)
+    }
+
+    /// The grid in `bytes`, whose header and checksum have been checked; `with_map`: whether
+    /// `bytes` holds the volume map layer (else they end at its length, and the grid has none).
+    fn parse_checked(bytes: &[u8], with_map: bool) -> Result<DistanceGrid, String> {
+        let Header {
+            stated_payload,
+            mesh_hash,
+            params_hash,
+            params,
+            origin,
+            dims,
+            brick,
+            counts,
+            map_len,
+            ..
+        } = Header::read(bytes);
         // From here on the bytes are what `save` wrote, unless crafted: the checks below keep
         // a crafted file from making a query index out of bounds.
         let corrupt = |what: &str| Err(format!("inconsistent grid file ({what})"));
         let Some(base_len) = checked_payload_len(&counts) else {
             return corrupt("array sizes");
         };
-        if brick as usize != BRICK || base_len.checked_add(32).is_none_or(|n| n > stated_payload) {
+        if brick as usize != BRICK || base_len.checked_add(24).is_none_or(|n| n > stated_payload) {
             return corrupt("array sizes");
         }
         if params.validate().is_err() || params.hash() != params_hash {
@@ -290,16 +310,13 @@ impl DistanceGrid {
         if words != 0 && words as usize != (nb * BRICK_CELLS).div_ceil(64) {
             return corrupt("winding sign cells");
         }
-        let Some(layer_len) = take_len(1, &mut data) else {
-            return corrupt("volume map length");
-        };
-        if left != 0 {
+        if left != map_len {
             return corrupt("volume map length");
         }
-        let volume_map = if layer_len == 0 {
+        let volume_map = if map_len == 0 || !with_map {
             None
         } else {
-            match read_map_layer(&mut data, layer_len, nb, nf) {
+            match read_map_layer(&mut data, map_len, nb, nf) {
                 Some(map) => Some(map),
                 None => return corrupt("volume map"),
             }
@@ -417,7 +434,114 @@ fn read_map_layer(
     VolumeMap::from_parts(h, side, slot_map, parsed, values, faces)
 }
 
-fn truncated(expected: u64, found: usize) -> String {
+/// The fixed-size header, as read (checked by [`check_header`]).
+struct Header {
+    header_len: usize,
+    checksum: [u8; 32],
+    stated_payload: u64,
+    mesh_hash: [u8; 32],
+    params_hash: [u8; 32],
+    params: GridParams,
+    origin: Vec3,
+    dims: [u32; 3],
+    brick: u32,
+    counts: Counts,
+    /// Bytes of the volume map layer, the payload's last (0: no map).
+    map_len: u64,
+    map_checksum: [u8; 32],
+}
+
+impl Header {
+    /// From the first [`HEADER_LEN`] bytes of `bytes`.
+    fn read(bytes: &[u8]) -> Header {
+        let mut r = Reader { bytes, at: 12 };
+        let header = Header {
+            header_len: r.u32() as usize,
+            checksum: r.array(),
+            stated_payload: r.u64(),
+            mesh_hash: r.array(),
+            params_hash: r.array(),
+            params: GridParams {
+                cell_size: r.f64(),
+                band: r.f64(),
+            },
+            origin: Vec3::new(r.f64(), r.f64(), r.f64()),
+            dims: [r.u32(), r.u32(), r.u32()],
+            brick: r.u32(),
+            counts: Counts {
+                vertices: r.u64(),
+                faces: r.u64(),
+                bricks: r.u64(),
+                candidates: r.u64(),
+            },
+            map_len: r.u64(),
+            map_checksum: r.array(),
+        };
+        debug_assert_eq!(r.at, HEADER_LEN);
+        header
+    }
+}
+
+/// The header of a file of `file_len` bytes starting with `bytes` (at least its header, unless
+/// the file is shorter): magic, version, header length and truncation checked.
+fn check_header(bytes: &[u8], file_len: u64) -> Result<Header, String> {
+    if bytes.len() < 12 || bytes[..8] != MAGIC {
+        if bytes.len() < 8 && MAGIC.starts_with(bytes) {
+            return Err(truncated(HEADER_LEN as u64, file_len));
+        }
+        if bytes.len() >= 8 && bytes[..8] == MAGIC {
+            return Err(truncated(HEADER_LEN as u64, file_len));
+        }
+        return Err("not a floodsph grid file (bad magic number)".into());
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if version != VERSION {
+        return Err(format!(
+            "grid format version {VERSION} expected, found {version}"
+        ));
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(truncated(HEADER_LEN as u64, file_len));
+    }
+    let header = Header::read(bytes);
+    if header.header_len != HEADER_LEN {
+        return Err(format!(
+            "corrupted header (header length {}, expected {HEADER_LEN})",
+            header.header_len
+        ));
+    }
+    let expected = (HEADER_LEN as u64).saturating_add(header.stated_payload);
+    if file_len < expected {
+        return Err(truncated(expected, file_len));
+    }
+    if file_len > expected {
+        return Err(format!(
+            "{} bytes of trailing garbage after the grid",
+            file_len - expected
+        ));
+    }
+    Ok(header)
+}
+
+/// Where the bytes the file's checksum covers end: the volume map starts there.
+fn checked_end(header: &Header, file_len: u64) -> Result<u64, String> {
+    match file_len.checked_sub(header.map_len) {
+        Some(end) if end >= HEADER_LEN as u64 => Ok(end),
+        // The map's length is under the checksum: a wrong one is a damaged header.
+        _ => Err("corrupted (checksum mismatch)".into()),
+    }
+}
+
+/// Checks the file's checksum over `bytes` (the file up to the volume map).
+fn check_sum(bytes: &[u8], checksum: &[u8; 32]) -> Result<(), String> {
+    if blake3::hash(&bytes[CHECKED_FROM..]).as_bytes() == checksum {
+        Ok(())
+    } else {
+        Err("corrupted (checksum mismatch)".into())
+    }
+}
+
+fn truncated(expected: u64, found: u64) -> String {
     format!("truncated grid file ({found} bytes, expected {expected})")
 }
 

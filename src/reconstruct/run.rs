@@ -348,6 +348,8 @@ fn load_grid(
     Ok(Some(grid))
 }
 
+/// The grid's nearest faces: fitting asks nothing else of it (its volume map is left unread).
 fn load(path: &Path) -> Result<DistanceGrid, ReconstructRunError> {
-    DistanceGrid::load(path).map_err(|source| ReconstructRunError::Grid { source })
+    DistanceGrid::load_without_volume_map(path)
+        .map_err(|source| ReconstructRunError::Grid { source })
 }
