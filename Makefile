@@ -8,13 +8,13 @@ PYTHON := $(VENV)/bin/python
 # Pinned so that a clean clone gets the versions the tests were written against.
 PY_PACKAGES := pandas==2.2.3 pyarrow==18.1.0 numpy==2.1.3 trimesh==4.5.3 pycollada==0.8 matplotlib==3.9.2
 # Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp; Chromium for
-# the viewer test).
-APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils chromium
+# the viewer test; Slurm and munge for the frame stages on a scheduler, `make slurm-test`).
+APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils chromium slurm-wlm munge
 
 # npm packages of the glTF tests and the viewer (tools/node/package.json, pinned by its lock).
 NODE_DIR := tools/node
 
-.PHONY: all build test check demo bench bench-floodsph bench-splashsurf report report-quick preview viewer venv apt-deps node-deps clean
+.PHONY: all build test check demo slurm-test bench bench-floodsph bench-splashsurf report report-quick preview viewer venv apt-deps node-deps clean
 
 all: build
 
@@ -47,6 +47,13 @@ apt-deps:
 test: venv apt-deps node-deps
 	$(CARGO) test --release --all-targets
 	$(MAKE) --no-print-directory report-quick
+	$(MAKE) --no-print-directory slurm-test
+
+# The frame stages as Slurm job steps (pipelines/slurm.md), on a Slurm started on this machine
+# alone for the test and stopped after it (tools/slurm_local.sh): the same bytes as plain make.
+# About 15 s; part of `make test`.
+slurm-test: build apt-deps
+	tools/slurm_local.sh target/release
 
 # What CI would complain about: formatting, lints, then the tests.
 check:
@@ -56,10 +63,13 @@ check:
 
 # The whole pipeline on the default scene (the city flood), then where to look. DEMO_EXPORT
 # chooses the files written: dae (COLLADA, the default), glb (glTF) or both ("dae glb": +8.5 s
-# and +460 MB on the demo).
+# and +460 MB on the demo). The simulation runs alone (its progress bar on the terminal), then
+# JOBS frames at a time through reconstruct and export.
 DEMO_EXPORT ?= dae
+JOBS ?= $(shell nproc)
 demo: build
-	$(MAKE) --no-print-directory -f pipelines/city.mk $(DEMO_EXPORT)
+	$(MAKE) --no-print-directory -f pipelines/city.mk frames
+	$(MAKE) --no-print-directory -f pipelines/city.mk -j $(JOBS) $(DEMO_EXPORT)
 	@echo
 	@echo "demo: COLLADA files of the city flood, one per frame: out/city/dae/frame_NNNNNN.dae"
 	@echo "      (particles: out/city/frames/*.parquet, surfaces: out/city/surfaces/*.ply)"

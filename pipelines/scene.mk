@@ -45,21 +45,55 @@ $(FRAMES)/.complete: $(SCENE) $(GRID) $(MESH)
 	$(BIN)/simulate $(SCENE) --grid $(GRID) -o $(FRAMES)
 	@touch $@
 
+# The frame stages: every frame has its own reconstruct and export target
+# (frames/frame_NNNNNN.parquet -> surfaces/surface_NNNNNN.ply -> dae/frame_NNNNNN.dae), so
+# `make -j N` runs N frames at once, and RUN, put before each of their recipes, hands them to a
+# scheduler: RUN='srun -N1 -n1 --exclusive' makes each one a Slurm job step
+# (pipelines/slurm.md). The frames are known only once `simulate` has written them: each stage's
+# stamp runs Make again on the frames on disk.
+RUN ?=
+TOP := $(firstword $(MAKEFILE_LIST))
+FRAME_IDS = $(patsubst $(FRAMES)/frame_%.parquet,%,$(wildcard $(FRAMES)/frame_*.parquet))
+SURFACE_FILES = $(FRAME_IDS:%=$(SURFACES)/surface_%.ply)
+DAE_FILES = $(FRAME_IDS:%=$(DAE)/frame_%.dae)
+GLB_FILES = $(FRAME_IDS:%=$(GLB)/frame_%.glb)
+EXPORT_MODEL = --model $(MESH) --model-up-axis $(MESH_UP_AXIS) --model-scale $(MESH_SCALE)
+
+.PHONY: surface-files dae-files glb-files
+surface-files: $(SURFACE_FILES)
+dae-files: $(DAE_FILES)
+glb-files: $(GLB_FILES)
+# A surface depends on the frames' stamp, not on its frame file: a new simulation rewrites every
+# frame, and a frame asked for by name (a Slurm array task, say) needs the simulation first. The
+# binaries write through a temporary file, so an interrupted recipe leaves nothing to delete, and
+# a surface made on the way to a document is kept.
+.PRECIOUS: $(SURFACES)/surface_%.ply
+$(SURFACES)/surface_%.ply: $(FRAMES)/.complete $(GRID)
+	@mkdir -p $(@D)
+	$(RUN) $(BIN)/reconstruct $(FRAMES)/frame_$*.parquet --grid $(GRID) -o $@
+
+$(DAE)/frame_%.dae: $(SURFACES)/surface_%.ply $(MESH)
+	@mkdir -p $(@D)
+	$(RUN) $(BIN)/export $< $(EXPORT_MODEL) -o $@
+
+$(GLB)/frame_%.glb: $(SURFACES)/surface_%.ply $(MESH)
+	@mkdir -p $(@D)
+	$(RUN) $(BIN)/export $< $(EXPORT_MODEL) --format gltf -o $@
+
+# The frame stages' stamps, once all their frames are made.
 $(SURFACES)/.complete: $(FRAMES)/.complete $(GRID)
 	@rm -f $@
-	$(BIN)/reconstruct $(FRAMES) --all --grid $(GRID) -o $(SURFACES)
-	@touch $@
+	@$(MAKE) --no-print-directory -f $(TOP) surface-files
+	@mkdir -p $(@D) && touch $@
 
 $(DAE)/.complete: $(SURFACES)/.complete $(MESH)
 	@rm -f $@
-	$(BIN)/export --frames $(SURFACES) --model $(MESH) --model-up-axis $(MESH_UP_AXIS) \
-	  --model-scale $(MESH_SCALE) -o $(DAE)
-	@touch $@
+	@$(MAKE) --no-print-directory -f $(TOP) dae-files
+	@mkdir -p $(@D) && touch $@
 
 # glTF 2.0 binaries of the same surfaces (`make ... glb`; not part of `all`: COLLADA is the
 # default export).
 $(GLB)/.complete: $(SURFACES)/.complete $(MESH)
 	@rm -f $@
-	$(BIN)/export --frames $(SURFACES) --model $(MESH) --model-up-axis $(MESH_UP_AXIS) \
-	  --model-scale $(MESH_SCALE) --format gltf -o $(GLB)
-	@touch $@
+	@$(MAKE) --no-print-directory -f $(TOP) glb-files
+	@mkdir -p $(@D) && touch $@

@@ -43,15 +43,22 @@ fn make(sb: &Sandbox, args: &[&str]) -> common::Run {
     run_command(command, None)
 }
 
-/// The number after which `unit` comes in the stage's summary line.
-fn summary_number(output: &str, stage: &str, unit: &str) -> usize {
-    let line = output
+/// The sum over the stage's summary lines (one per frame: each frame is a recipe of its own) of
+/// the number before `unit`.
+fn summary_total(output: &str, stage: &str, unit: &str) -> usize {
+    let lines: Vec<&str> = output
         .lines()
-        .find(|l| l.starts_with(&format!("{stage}:")) && l.contains(unit))
-        .unwrap_or_else(|| panic!("no {stage} summary in:\n{output}"));
-    let words: Vec<&str> = line.split([' ', ',']).filter(|w| !w.is_empty()).collect();
-    let at = words.iter().position(|w| *w == unit).unwrap();
-    words[at - 1].parse().unwrap()
+        .filter(|l| l.starts_with(&format!("{stage}:")) && l.contains(unit))
+        .collect();
+    assert!(!lines.is_empty(), "no {stage} summary in:\n{output}");
+    lines
+        .iter()
+        .map(|line| {
+            let words: Vec<&str> = line.split([' ', ',']).filter(|w| !w.is_empty()).collect();
+            let at = words.iter().position(|w| *w == unit).unwrap();
+            words[at - 1].parse::<usize>().unwrap()
+        })
+        .sum()
 }
 
 #[test]
@@ -104,13 +111,13 @@ fn make_runs_every_stage_and_every_document_validates() {
     assert_eq!(count("out/frames", ".parquet"), FRAMES.len());
     assert_eq!(count("out/surfaces", ".ply"), FRAMES.len());
     assert_eq!(count("out/dae", ".dae"), FRAMES.len());
-    // The stages' summaries agree with what they left on disk.
-    assert_eq!(summary_number(&log, "reconstruct", "frames"), FRAMES.len());
+    // The stages' summaries agree with what they left on disk: one run of each per frame.
+    assert_eq!(summary_total(&log, "reconstruct", "frames"), FRAMES.len());
     assert_eq!(
-        summary_number(&log, "reconstruct", "particles"),
+        summary_total(&log, "reconstruct", "particles"),
         FRAMES.len() * PARTICLES
     );
-    assert_eq!(summary_number(&log, "reconstruct", "triangles"), triangles);
-    assert_eq!(summary_number(&log, "export", "documents"), FRAMES.len());
-    assert_eq!(summary_number(&log, "export", "triangles"), triangles);
+    assert_eq!(summary_total(&log, "reconstruct", "triangles"), triangles);
+    assert_eq!(summary_total(&log, "export", "documents"), FRAMES.len());
+    assert_eq!(summary_total(&log, "export", "triangles"), triangles);
 }
