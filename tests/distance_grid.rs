@@ -372,6 +372,22 @@ fn file_round_trip_and_refusals() {
         DistanceGrid::load_without_volume_map(&mapped_path).unwrap(),
         *grid
     );
+    // A crafted layer with both checksums valid: flags no build writes, refused, no panic.
+    let mut crafted = std::fs::read(&mapped_path).unwrap();
+    crafted[last] ^= 0x10;
+    let layer = u64::from_le_bytes(crafted[208..216].try_into().unwrap()) as usize;
+    let start = crafted.len() - layer;
+    let slots = u64::from_le_bytes(crafted[start + 16..start + 24].try_into().unwrap()) as usize;
+    let flags = start + 40 + 4 * slots + 12;
+    crafted[flags..flags + 4].copy_from_slice(&0xffffu32.to_le_bytes());
+    let map_checksum = *blake3::hash(&crafted[start..]).as_bytes();
+    crafted[216..248].copy_from_slice(&map_checksum);
+    let checksum = *blake3::hash(&crafted[48..start]).as_bytes();
+    crafted[16..48].copy_from_slice(&checksum);
+    let crafted_path = dir.path().join("crafted_map.grid");
+    std::fs::write(&crafted_path, &crafted).unwrap();
+    let e = DistanceGrid::load(&crafted_path).unwrap_err().to_string();
+    assert!(e.contains("inconsistent grid file (volume map)"), "{e}");
     damaged_map[300] ^= 0x10;
     std::fs::write(&mapped_path, &damaged_map).unwrap();
     let e = DistanceGrid::load_without_volume_map(&mapped_path)

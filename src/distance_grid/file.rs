@@ -8,12 +8,11 @@
 //! Writing streams the body twice (once into the hasher, once into the file) rather than
 //! holding a second copy; loading reads the whole file and bulk-converts each array.
 
+use super::map_layer::{self, LayerBytes, Streamed};
 use super::{DistanceGrid, GridError, GridParams, Pseudonormals, BRICK, BRICK_CELLS};
 use crate::atomic_file::write_atomically;
-use crate::collision::FluidSide;
 use crate::geometry::Vec3;
 use crate::mesh::{hash_parts, TriMesh};
-use crate::volume_map::{CellMap, ResidualOrder, VolumeMap, MAX_PLANES};
 use std::io::{self, Write};
 use std::path::Path;
 
@@ -38,7 +37,7 @@ impl DistanceGrid {
         // The map's checksum is in the header, which the file's checksum covers: hash the map
         // first, then everything else.
         let mut hasher = blake3::Hasher::new();
-        self.write_map(&mut hasher).map_err(io_error)?;
+        map_layer::write(self.volume_map.as_ref(), &mut hasher).map_err(io_error)?;
         let map_checksum = *hasher.finalize().as_bytes();
         let mut hasher = blake3::Hasher::new();
         self.write_checked(&mut hasher, &map_checksum)
@@ -50,7 +49,7 @@ impl DistanceGrid {
             file.write_all(&(HEADER_LEN as u32).to_le_bytes())?;
             file.write_all(checksum.as_bytes())?;
             self.write_checked(file, &map_checksum)?;
-            self.write_map(file)
+            map_layer::write(self.volume_map.as_ref(), file)
         })
         .map_err(io_error)
     }
@@ -66,7 +65,7 @@ impl DistanceGrid {
             + self.winding_sign.as_ref().map_or(0, |s| {
                 8 * s.cells().len() as u64 + 72 * s.closure().len() as u64
             })
-            + self.volume_map.as_ref().map_or(0, map_layer_len)
+            + self.volume_map.as_ref().map_or(0, map_layer::len)
     }
 
     /// Everything from byte 48 to the volume map: the rest of the header, then the arrays.
@@ -96,7 +95,7 @@ impl DistanceGrid {
             &self
                 .volume_map
                 .as_ref()
-                .map_or(0, map_layer_len)
+                .map_or(0, map_layer::len)
                 .to_le_bytes(),
         );
         header.extend_from_slice(map_checksum);
@@ -133,48 +132,40 @@ impl DistanceGrid {
         Ok(())
     }
 
-    /// The volume map layer (nothing without a map).
-    fn write_map(&self, w: &mut impl Write) -> io::Result<()> {
-        let Some(map) = &self.volume_map else {
-            return Ok(());
-        };
-        let mut buffer = Vec::with_capacity(1 << 16);
-        w.write_all(&map.support_radius().to_le_bytes())?;
-        let side: u64 = match map.fluid_side() {
-            None => 0,
-            Some(FluidSide::Outside) => 1,
-            Some(FluidSide::Inside) => 2,
-        };
-        w.write_all(&side.to_le_bytes())?;
-        for n in [map.slot_map().len(), map.cells().len(), map.values().len()] {
-            w.write_all(&(n as u64).to_le_bytes())?;
-        }
-        write_u32s(w, &mut buffer, map.slot_map().iter().copied())?;
-        let cells = map.cells().iter().flat_map(|c| {
-            let order = match c.order {
-                ResidualOrder::None => 0u32,
-                ResidualOrder::Linear => 1,
-                ResidualOrder::Quadratic => 2,
-            };
-            let flags = c.full as u32 | order << 8;
-            [c.planes[0], c.planes[1], c.planes[2], flags, c.residual]
-        });
-        write_u32s(w, &mut buffer, cells)?;
-        write_chunked(w, &mut buffer, map.values().iter().map(|v| v.to_le_bytes()))?;
-        Ok(())
-    }
-
-    /// Reads a grid file, refusing a truncated, corrupted, foreign or other-version one.
+    /// Reads a grid file, refusing a truncated, corrupted, foreign or other-version one. The
+    /// volume map is streamed from the file into its arrays (see `map_layer`).
     pub fn load(path: impl AsRef<Path>) -> Result<DistanceGrid, GridError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| GridError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_bytes(&bytes).map_err(|what| GridError::Format {
-            path: path.to_path_buf(),
-            what,
-        })
+        let (mut file, bytes, header) = read_to_map(path)?;
+        let mut grid =
+            Self::parse_checked(&bytes, false).map_err(|what| format_error(path, what))?;
+        drop(bytes);
+        if header.map_len > 0 {
+            let read_error = |source| GridError::Read {
+                path: path.to_path_buf(),
+                source,
+            };
+            let mut stream = Streamed::new(&mut file);
+            let (bricks, faces) = (grid.brick_keys.len(), grid.mesh.triangles.len());
+            let map =
+                map_layer::read(&mut stream, header.map_len, bricks, faces).map_err(read_error)?;
+            // Damage anywhere in the layer reads as damage, whatever the parse made of it.
+            let rest = header.map_len - stream.consumed;
+            stream
+                .feed(rest as usize, 1, &mut |_| {})
+                .map_err(read_error)?;
+            if stream.hasher.finalize().as_bytes() != &header.map_checksum {
+                return Err(format_error(
+                    path,
+                    "corrupted (volume map checksum mismatch)".into(),
+                ));
+            }
+            grid.volume_map =
+                Some(map.ok_or_else(|| {
+                    format_error(path, "inconsistent grid file (volume map)".into())
+                })?);
+        }
+        Ok(grid)
     }
 
     /// [`load`](Self::load) without the volume map, which is neither read nor checked: for
@@ -182,32 +173,9 @@ impl DistanceGrid {
     /// (250 of the city's 296 MiB), and reading it was most of a one-frame `reconstruct` (1.3 of
     /// 1.5 s).
     pub fn load_without_volume_map(path: impl AsRef<Path>) -> Result<DistanceGrid, GridError> {
-        use std::io::Read;
         let path = path.as_ref();
-        let read_error = |source| GridError::Read {
-            path: path.to_path_buf(),
-            source,
-        };
-        let format_error = |what| GridError::Format {
-            path: path.to_path_buf(),
-            what,
-        };
-        let mut file = std::fs::File::open(path).map_err(read_error)?;
-        let file_len = file.metadata().map_err(read_error)?.len();
-        // The header, then everything before the map, with the same refusals as `load`.
-        let mut bytes = Vec::new();
-        (&mut file)
-            .take(HEADER_LEN as u64)
-            .read_to_end(&mut bytes)
-            .map_err(read_error)?;
-        let header = check_header(&bytes, file_len).map_err(format_error)?;
-        let checked_end = checked_end(&header, file_len).map_err(format_error)?;
-        (&mut file)
-            .take(checked_end - HEADER_LEN as u64)
-            .read_to_end(&mut bytes)
-            .map_err(read_error)?;
-        check_sum(&bytes, &header.checksum).map_err(format_error)?;
-        Self::parse_checked(&bytes, false).map_err(format_error)
+        let (_, bytes, _) = read_to_map(path)?;
+        Self::parse_checked(&bytes, false).map_err(|what| format_error(path, what))
     }
 
     /// Parses the bytes of a grid file; the error says what is wrong with them.
@@ -316,9 +284,10 @@ impl DistanceGrid {
         let volume_map = if map_len == 0 || !with_map {
             None
         } else {
-            match read_map_layer(&mut data, map_len, nb, nf) {
-                Some(map) => Some(map),
-                None => return corrupt("volume map"),
+            // In memory: the reads cannot fail (the lengths were checked against the bytes').
+            match map_layer::read(&mut data, map_len, nb, nf) {
+                Ok(Some(map)) => Some(map),
+                _ => return corrupt("volume map"),
             }
         };
         if flat.iter().any(|&i| i as usize >= nv) {
@@ -373,65 +342,39 @@ impl DistanceGrid {
     }
 }
 
-/// Bytes of the volume map layer after its length field.
-fn map_layer_len(map: &VolumeMap) -> u64 {
-    16 + 24
-        + 4 * map.slot_map().len() as u64
-        + 4 * (MAX_PLANES as u64 + 2) * map.cells().len() as u64
-        + 4 * map.values().len() as u64
+fn format_error(path: &Path, what: String) -> GridError {
+    GridError::Format {
+        path: path.to_path_buf(),
+        what,
+    }
 }
 
-/// The volume map layer of `layer_len` bytes (after the length field); `None` if inconsistent.
-fn read_map_layer(
-    data: &mut Reader,
-    layer_len: u64,
-    bricks: usize,
-    faces: usize,
-) -> Option<VolumeMap> {
-    if layer_len < 40 {
-        return None;
-    }
-    let h = data.f64();
-    let side = match data.u64() {
-        0 => None,
-        1 => Some(FluidSide::Outside),
-        2 => Some(FluidSide::Inside),
-        _ => return None,
+/// Opens the grid file at `path` and reads it up to its volume map, header and checksum
+/// checked: the file (positioned at the map), those bytes, the header.
+fn read_to_map(path: &Path) -> Result<(std::fs::File, Vec<u8>, Header), GridError> {
+    use std::io::Read;
+    let read_error = |source| GridError::Read {
+        path: path.to_path_buf(),
+        source,
     };
-    let (slots, cells, values) = (data.u64(), data.u64(), data.u64());
-    let expected = 40u64
-        .checked_add(slots.checked_mul(4)?)?
-        .checked_add(cells.checked_mul(4 * (MAX_PLANES as u64 + 2))?)?
-        .checked_add(values.checked_mul(4)?)?;
-    if expected != layer_len || slots != (bricks * BRICK_CELLS) as u64 {
-        return None;
+    let mut file = std::fs::File::open(path).map_err(read_error)?;
+    let file_len = file.metadata().map_err(read_error)?.len();
+    let mut bytes = Vec::new();
+    (&mut file)
+        .take(HEADER_LEN as u64)
+        .read_to_end(&mut bytes)
+        .map_err(read_error)?;
+    let header = check_header(&bytes, file_len).map_err(|what| format_error(path, what))?;
+    let end = checked_end(&header, file_len).map_err(|what| format_error(path, what))?;
+    (&mut file)
+        .take(end - HEADER_LEN as u64)
+        .read_to_end(&mut bytes)
+        .map_err(read_error)?;
+    if bytes.len() as u64 != end {
+        return Err(format_error(path, truncated(file_len, bytes.len() as u64)));
     }
-    let slot_map = data.u32s(slots as usize);
-    let raw = data.u32s(cells as usize * (MAX_PLANES + 2));
-    let mut parsed = Vec::with_capacity(cells as usize);
-    for c in raw.chunks_exact(MAX_PLANES + 2) {
-        let order = match c[3] >> 8 {
-            0 => ResidualOrder::None,
-            1 => ResidualOrder::Linear,
-            2 => ResidualOrder::Quadratic,
-            _ => return None,
-        };
-        if c[3] & !0x301 != 0 {
-            return None;
-        }
-        parsed.push(CellMap {
-            planes: [c[0], c[1], c[2]],
-            full: c[3] & 1 == 1,
-            order,
-            residual: c[4],
-        });
-    }
-    let values: Vec<f32> = data
-        .take(4 * values as usize)
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
-    VolumeMap::from_parts(h, side, slot_map, parsed, values, faces)
+    check_sum(&bytes, &header.checksum).map_err(|what| format_error(path, what))?;
+    Ok((file, bytes, header))
 }
 
 /// The fixed-size header, as read (checked by [`check_header`]).
@@ -572,7 +515,7 @@ fn vec3s<'a, I: IntoIterator<Item = &'a Vec3>>(v: I) -> impl Iterator<Item = f64
     v.into_iter().flat_map(|p| [p.x, p.y, p.z])
 }
 
-fn write_chunked<const N: usize>(
+pub(super) fn write_chunked<const N: usize>(
     w: &mut impl Write,
     buffer: &mut Vec<u8>,
     items: impl Iterator<Item = [u8; N]>,
@@ -608,6 +551,13 @@ fn write_u32s(
 struct Reader<'a> {
     bytes: &'a [u8],
     at: usize,
+}
+
+impl LayerBytes for Reader<'_> {
+    fn feed(&mut self, n: usize, _unit: usize, f: &mut dyn FnMut(&[u8])) -> io::Result<()> {
+        f(self.take(n));
+        Ok(())
+    }
 }
 
 impl<'a> Reader<'a> {

@@ -18,6 +18,7 @@
 
 pub mod build;
 pub mod file;
+mod map_layer;
 pub mod normals;
 pub mod run;
 pub mod sign;
