@@ -11,11 +11,14 @@
 #   OUT          where artifacts go
 #   BIN          where the binaries are (default target/release; `make build` makes them)
 #
-# The nearest-face grid is the expensive, cached artifact: it depends only on the mesh and on
-# GRID_PARAMS, never on the scene file, so changing viscosity or duration does not rebuild it,
-# while changing the mesh or the cell size does.
+# The nearest-face grid is the expensive, cached artifact: it depends only on the mesh, on
+# GRID_PARAMS and on the grid file format (pipelines/grid-format), never on the scene file, so
+# changing viscosity or duration does not rebuild it, while changing the mesh or the cell size
+# does.
 
 BIN ?= target/release
+# This file's directory (before the include below adds to the list).
+PIPELINES := $(dir $(lastword $(MAKEFILE_LIST)))
 include $(GRID_PARAMS)
 
 GRID := $(OUT)/model.grid
@@ -32,7 +35,7 @@ surfaces: $(SURFACES)/.complete
 dae: $(DAE)/.complete
 glb: $(GLB)/.complete
 
-$(GRID): $(MESH) $(GRID_PARAMS)
+$(GRID): $(MESH) $(GRID_PARAMS) $(PIPELINES)grid-format
 	@mkdir -p $(OUT)
 	$(BIN)/preprocess $(MESH) -o $@ --cell-size $(GRID_CELL_SIZE) --band $(GRID_BAND) \
 	  --up-axis $(MESH_UP_AXIS) --scale $(MESH_SCALE) \

@@ -82,3 +82,18 @@ fn grid_rebuilds_for_mesh_and_grid_parameters_only() {
     assert_ne!(std::fs::read(&grid).unwrap(), second);
     assert!(up_to_date(&sandbox));
 }
+
+/// `pipelines/grid-format` names the grid format this build writes: a grid is rebuilt when the
+/// format changes (the file is a prerequisite of every grid), so it must follow the code.
+#[test]
+fn the_pipelines_grid_format_is_the_code_s() {
+    let text = std::fs::read_to_string(repo().join("pipelines/grid-format")).unwrap();
+    let version: u32 = text
+        .lines()
+        .find(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .expect("a version line")
+        .trim()
+        .parse()
+        .expect("a number");
+    assert_eq!(version, floodsph::distance_grid::file::VERSION);
+}
