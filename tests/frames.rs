@@ -5,6 +5,7 @@ mod common;
 
 use floodsph::frames::{
     list_frames, read_frame, read_frame_bytes, Checkpoint, CheckpointRef, FrameWriter, FramesError,
+    SolverStateRef, StateArray,
 };
 use floodsph::geometry::Vec3;
 use floodsph::particles::Particles;
@@ -280,13 +281,25 @@ fn a_killed_write_leaves_earlier_frames_readable() {
         step: 10,
         removed: 0,
         particles: &states[1],
-        solver_state: &[],
+        solver_state: SolverStateRef::Arrays(&[
+            StateArray::Vectors(&[Vec3::new(1.0, 2.0, 3.0)]),
+            StateArray::Scalars(&[0.5]),
+        ]),
     }
     .save(&out)
     .unwrap();
     let resumed = Checkpoint::load(&out, &scene).unwrap();
     assert_eq!((resumed.frame, resumed.step), (1, 10));
     assert_eq!(resumed.particles, states[1]);
+    // The solver's arrays, written straight into the file: each its value count, its values.
+    let mut blob = Vec::new();
+    for values in [&[1.0f64, 2.0, 3.0][..], &[0.5]] {
+        blob.extend_from_slice(&(values.len() as u64).to_le_bytes());
+        values
+            .iter()
+            .for_each(|v| blob.extend_from_slice(&v.to_le_bytes()));
+    }
+    assert_eq!(resumed.solver_state, blob);
     // The state from the checkpoint writes the same frame, byte for byte.
     let again = dir.path().join("again");
     FrameWriter::new(&again, &scene)

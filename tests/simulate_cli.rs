@@ -260,7 +260,7 @@ fn a_scene_too_large_for_memory_is_refused_before_allocating() {
         &simulate(&sb, &scene, "out", &g, &[]),
         &[
             "2000000000 particles",
-            "would need about 821.4 GiB",
+            "would need about 709.7 GiB",
             "over --max-memory",
             "particle_spacing",
         ],

@@ -64,7 +64,43 @@ pub struct CheckpointRef<'a> {
     pub step: u64,
     pub removed: u64,
     pub particles: &'a Particles,
-    pub solver_state: &'a [u8],
+    pub solver_state: SolverStateRef<'a>,
+}
+
+/// The solver's blob to be saved: bytes already encoded, or arrays written straight into the
+/// file, each as its value count (`u64`) and its values (`f64`), so that saving holds no copy of
+/// them (the accelerations were 24 bytes a particle at the run's peak).
+#[derive(Copy, Clone, Debug)]
+pub enum SolverStateRef<'a> {
+    Bytes(&'a [u8]),
+    Arrays(&'a [StateArray<'a>]),
+}
+
+/// One array of [`SolverStateRef::Arrays`].
+#[derive(Copy, Clone, Debug)]
+pub enum StateArray<'a> {
+    /// Written as `3 × len` values, x y z of each.
+    Vectors(&'a [Vec3]),
+    Scalars(&'a [f64]),
+}
+
+impl StateArray<'_> {
+    fn values(&self) -> usize {
+        match self {
+            StateArray::Vectors(v) => 3 * v.len(),
+            StateArray::Scalars(s) => s.len(),
+        }
+    }
+}
+
+impl SolverStateRef<'_> {
+    /// Bytes of the blob.
+    fn len(&self) -> usize {
+        match self {
+            SolverStateRef::Bytes(bytes) => bytes.len(),
+            SolverStateRef::Arrays(arrays) => arrays.iter().map(|a| 8 + 8 * a.values()).sum(),
+        }
+    }
 }
 
 impl Checkpoint {
@@ -82,7 +118,7 @@ impl Checkpoint {
             step: self.step,
             removed: self.removed,
             particles: &self.particles,
-            solver_state: &self.solver_state,
+            solver_state: SolverStateRef::Bytes(&self.solver_state),
         }
     }
 
@@ -259,8 +295,27 @@ impl CheckpointRef<'_> {
         for scalars in [&p.density, &p.pressure] {
             write(&mut scalars.iter().flat_map(|s| s.to_le_bytes()))?;
         }
-        out.write_all(&(self.solver_state.len() as u64).to_le_bytes())?;
-        out.write_all(self.solver_state)
+        write(&mut (self.solver_state.len() as u64).to_le_bytes().into_iter())?;
+        match self.solver_state {
+            SolverStateRef::Bytes(bytes) => write(&mut bytes.iter().copied()),
+            SolverStateRef::Arrays(arrays) => {
+                for array in arrays {
+                    write(&mut (array.values() as u64).to_le_bytes().into_iter())?;
+                    match array {
+                        StateArray::Vectors(v) => write(
+                            &mut v
+                                .iter()
+                                .flat_map(|v| [v.x, v.y, v.z])
+                                .flat_map(f64::to_le_bytes),
+                        )?,
+                        StateArray::Scalars(s) => {
+                            write(&mut s.iter().flat_map(|s| s.to_le_bytes()))?
+                        }
+                    }
+                }
+                Ok(())
+            }
+        }
     }
 }
 

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use crate::cli::{Classify, ExitKind};
 use crate::scene::{Scene, SceneError};
 
-pub use checkpoint::{Checkpoint, CheckpointRef, CHECKPOINT_FILE};
+pub use checkpoint::{Checkpoint, CheckpointRef, SolverStateRef, StateArray, CHECKPOINT_FILE};
 pub use reader::{list_frames, read_frame, read_frame_bytes};
 pub use writer::FrameWriter;
 

@@ -34,8 +34,12 @@ use crate::scene::{Column, Scene};
 const ZSTD_LEVEL: i32 = 3;
 
 /// Rows handed to the Parquet writer at a time: a multiple of its write batch (1 024 values),
-/// so that its pages, and the file's bytes, are those of one whole-frame batch.
+/// so that its pages, and the file's bytes, are those of one whole batch.
 const SLICE_ROWS: usize = 64 * 1024;
+/// Rows of a row group (a multiple of [`SLICE_ROWS`]): the writer holds one row group's encoded
+/// pages, not a frame's (19 bytes a particle, at the run's peak). Measured at 703 125
+/// particles: row groups of 65 536 rows made the file 2.6 % larger, of 262 144 0.3 %.
+const ROW_GROUP_ROWS: usize = 4 * SLICE_ROWS;
 
 /// Writes the frames of one run into an output directory.
 pub struct FrameWriter {
@@ -172,8 +176,8 @@ impl FrameWriter {
         let mut writer =
             ArrowWriter::try_new(file, self.schema.clone(), Some(self.properties.clone()))
                 .map_err(encode_error)?;
-        // Slice by slice (one row group all the same, the same bytes): the Arrow columns of a
-        // whole frame were 48 bytes a particle on top of the run's peak.
+        // Slice by slice: the Arrow columns of a whole frame were 48 bytes a particle on top of
+        // the run's peak.
         // At least one batch: an empty frame is written as an empty batch, as it always was.
         let mut start = 0;
         loop {
@@ -270,6 +274,7 @@ fn encoding(
         .collect();
     let schema = Arc::new(Schema::new_with_metadata(fields.to_vec(), schema_metadata));
     let mut properties = WriterProperties::builder()
+        .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
         .set_compression(Compression::ZSTD(
             ZstdLevel::try_new(ZSTD_LEVEL).expect("a valid zstd level"),
         ))

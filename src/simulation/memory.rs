@@ -35,11 +35,10 @@ const SOLVER: u64 = 24 + 1 + 8;
 /// offsets and cursor, upper offsets (u32); cell codes and starts (at most one cell per
 /// particle, u64 + u32); sorted positions (3 × f64).
 const SEARCH: u64 = 8 + 8 + 4 + 4 + 4 + 4 + 4 + 12 + 24;
-/// The frame writer: row order (u32) and the row group's encoded pages, at most the 36 raw
-/// bytes of a row (measured 19); the Arrow columns are built a slice of rows at a time.
-const FRAME_WRITER: u64 = 4 + 36;
-/// The checkpoint: the accelerations, serialised (the particles stream through a small buffer).
-const CHECKPOINT: u64 = 24;
+/// The frame writer: row order (u32). Its Arrow columns are built a slice of rows at a time and
+/// its encoded pages held a row group (262 144 rows) at a time: a few MiB, not per particle.
+/// (The checkpoint streams the particles and the solver's arrays through a small buffer.)
+const FRAME_WRITER: u64 = 4;
 /// The continuity equation's dρ/dt (f64).
 const CONTINUITY: u64 = 8;
 /// The kernel correction's 3 × 3 matrix (f64).
@@ -70,7 +69,7 @@ pub fn estimate(scene: &Scene) -> MemoryEstimate {
         _ => 0,
     };
     let dfsph = if scene.solver.is_wcsph() { 0 } else { DFSPH };
-    let fixed = PARTICLES + PERMUTE_SCRATCH + SOLVER + SEARCH + FRAME_WRITER + CHECKPOINT;
+    let fixed = PARTICLES + PERMUTE_SCRATCH + SOLVER + SEARCH + FRAME_WRITER;
     let bytes_per_particle = fixed + lists + continuity + correction + dfsph;
     let particles = scene.particle_count();
     MemoryEstimate {
@@ -85,7 +84,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_small_dam_needs_441_bytes_a_particle() {
+    fn the_small_dam_needs_381_bytes_a_particle() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/scenes/validation/small_dam.toml"
@@ -96,8 +95,8 @@ mod tests {
             estimate(&scene),
             MemoryEstimate {
                 particles: 250,
-                bytes_per_particle: 441,
-                bytes: 250 * 441,
+                bytes_per_particle: 381,
+                bytes: 250 * 381,
             }
         );
     }

@@ -24,7 +24,9 @@ pub mod setup;
 use crate::cli::{Classify, ExitKind};
 use crate::collision::CollisionError;
 use crate::distance_grid::GridError;
-use crate::frames::{Checkpoint, CheckpointRef, FrameWriter, FramesError};
+use crate::frames::{
+    Checkpoint, CheckpointRef, FrameWriter, FramesError, SolverStateRef, StateArray,
+};
 use crate::gauges::{self, GaugeRecorder, LoadRecorder};
 use crate::geometry::Vec3;
 use crate::memory::format_bytes;
@@ -545,34 +547,15 @@ fn save_checkpoint(
 ) -> Result<(), SimulationError> {
     let accelerations = solver.accelerations();
     let warm_start = solver.warm_start();
-    // Sized exactly and freed after the save: kept from frame to frame it held 24 bytes a
-    // particle for the whole run.
-    let counts = 1 + 3 * accelerations.len() + 2 + gauge_rows.len() + load_rows.len();
-    let warm = if warm_start.is_empty() {
-        0
-    } else {
-        1 + warm_start.len()
-    };
-    let mut buffer = Vec::with_capacity(8 * (counts + warm));
-    buffer.extend_from_slice(&(3 * accelerations.len() as u64).to_le_bytes());
-    for a in accelerations {
-        for c in a.iter() {
-            buffer.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    for rows in [gauge_rows, load_rows] {
-        buffer.extend_from_slice(&(rows.len() as u64).to_le_bytes());
-        for v in rows {
-            buffer.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    // DFSPH's warm starts; WCSPH writes none (its checkpoints stay as they were).
-    if !warm_start.is_empty() {
-        buffer.extend_from_slice(&(warm_start.len() as u64).to_le_bytes());
-        for v in &warm_start {
-            buffer.extend_from_slice(&v.to_le_bytes());
-        }
-    }
+    // Written straight into the file (no blob of 24 bytes a particle at the run's peak).
+    // DFSPH's warm starts last; WCSPH writes none (its checkpoints stay as they were).
+    let arrays = [
+        StateArray::Vectors(accelerations),
+        StateArray::Scalars(gauge_rows),
+        StateArray::Scalars(load_rows),
+        StateArray::Scalars(&warm_start),
+    ];
+    let count = if warm_start.is_empty() { 3 } else { 4 };
     CheckpointRef {
         scene_hash: scene.hash(),
         frame: clock.frame,
@@ -580,7 +563,7 @@ fn save_checkpoint(
         step: clock.step,
         removed: clock.removed,
         particles,
-        solver_state: &buffer,
+        solver_state: SolverStateRef::Arrays(&arrays[..count]),
     }
     .save(dir)?;
     Ok(())
