@@ -51,7 +51,7 @@ $(FRAMES)/.complete: $(SCENE) $(GRID) $(MESH)
 # The frame stages: every frame has its own reconstruct and export target
 # (frames/frame_NNNNNN.parquet -> surfaces/surface_NNNNNN.ply -> dae/frame_NNNNNN.dae), so
 # `make -j N` runs N frames at once, and RUN, put before each of their recipes, hands them to a
-# scheduler: RUN='srun -N1 -n1 --exclusive' makes each one a Slurm job step
+# scheduler: RUN='srun --exact -N1 -n1' makes each one a Slurm job step
 # (pipelines/slurm.md). The frames are known only once `simulate` has written them: each stage's
 # stamp runs Make again on the frames on disk.
 RUN ?=

@@ -93,7 +93,10 @@ fn moments_13(rho: f64, a: f64) -> (f64, f64) {
         return (a * series(0.5), a.powi(3) * series(1.5));
     }
     let r = (rho * rho + a * a).sqrt();
-    let asinh = if a > 0.0 { (rho / a).asinh() } else { 0.0 };
+    // asinh(ρ/a) = ln((ρ + r)/a), from the r at hand: std's asinh recomputes it through hypot
+    // and ln_1p, a fifth of a volume map's build. Here ρ/a ≥ 0.2 (the series covers the rest),
+    // so the argument of ln is at least 1.2 and the two agree to a few ulps.
+    let asinh = if a > 0.0 { ((rho + r) / a).ln() } else { 0.0 };
     let a2 = a * a;
     let a4 = a2 * a2;
     let i1 = rho * r * (a2 + 2.0 * rho * rho) / 8.0 - a4 * asinh / 8.0;
