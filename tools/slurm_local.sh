@@ -85,7 +85,8 @@ EOF
 export SLURM_CONF=$work/slurm.conf
 slurmctld -i || fail "slurmctld did not start ($(tail -n 3 "$work/log/slurmctld.log" 2>/dev/null))"
 slurmd -N localhost || fail "slurmd did not start ($(tail -n 3 "$work/log/slurmd.log" 2>/dev/null))"
-for _ in $(seq 100); do
+# The node registers within a second here; a loaded CI machine gets 30.
+for _ in $(seq 300); do
   [ "$(sinfo -h -o %t 2>/dev/null)" = "idle" ] && break
   sleep 0.1
 done
