@@ -63,9 +63,10 @@ GLB_FILES = $(FRAME_IDS:%=$(GLB)/frame_%.glb)
 EXPORT_MODEL = --model $(MESH) --model-up-axis $(MESH_UP_AXIS) --model-scale $(MESH_SCALE)
 
 .PHONY: surface-files dae-files glb-files
-surface-files: $(SURFACE_FILES)
-dae-files: $(DAE_FILES)
-glb-files: $(GLB_FILES)
+# (`@:`, so that Make does not report "nothing to be done" when every frame is up to date.)
+surface-files: $(SURFACE_FILES) ; @:
+dae-files: $(DAE_FILES) ; @:
+glb-files: $(GLB_FILES) ; @:
 # A surface depends on the frames' stamp, not on its frame file: a new simulation rewrites every
 # frame, and a frame asked for by name (a Slurm array task, say) needs the simulation first. The
 # binaries write through a temporary file, so an interrupted recipe leaves nothing to delete, and
@@ -83,20 +84,22 @@ $(GLB)/frame_%.glb: $(SURFACES)/surface_%.ply $(MESH)
 	@mkdir -p $(@D)
 	$(RUN) $(BIN)/export $< $(EXPORT_MODEL) --format gltf -o $@
 
-# The frame stages' stamps, once all their frames are made.
-$(SURFACES)/.complete: $(FRAMES)/.complete $(GRID)
+# The frame stages' stamps, once all their frames are made. Their frames' files are also their
+# prerequisites where the frames are already on disk, so that a later `make` remakes a file
+# that is missing or stale, alone.
+$(SURFACES)/.complete: $(FRAMES)/.complete $(GRID) $(SURFACE_FILES)
 	@rm -f $@
 	@$(MAKE) --no-print-directory -f $(TOP) surface-files
 	@mkdir -p $(@D) && touch $@
 
-$(DAE)/.complete: $(SURFACES)/.complete $(MESH)
+$(DAE)/.complete: $(SURFACES)/.complete $(MESH) $(DAE_FILES)
 	@rm -f $@
 	@$(MAKE) --no-print-directory -f $(TOP) dae-files
 	@mkdir -p $(@D) && touch $@
 
 # glTF 2.0 binaries of the same surfaces (`make ... glb`; not part of `all`: COLLADA is the
 # default export).
-$(GLB)/.complete: $(SURFACES)/.complete $(MESH)
+$(GLB)/.complete: $(SURFACES)/.complete $(MESH) $(GLB_FILES)
 	@rm -f $@
 	@$(MAKE) --no-print-directory -f $(TOP) glb-files
 	@mkdir -p $(@D) && touch $@

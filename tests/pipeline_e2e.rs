@@ -120,4 +120,31 @@ fn make_runs_every_stage_and_every_document_validates() {
     assert_eq!(summary_total(&log, "reconstruct", "triangles"), triangles);
     assert_eq!(summary_total(&log, "export", "documents"), FRAMES.len());
     assert_eq!(summary_total(&log, "export", "triangles"), triangles);
+
+    // Every frame is a target of its own: a missing surface and a missing document are remade
+    // alone (the surface's document with it), the same bytes as before.
+    let surface = sb.path("out/surfaces/surface_000001.ply");
+    let dae = sb.path("out/dae/frame_000003.dae");
+    let before = (
+        std::fs::read(&surface).unwrap(),
+        std::fs::read(&dae).unwrap(),
+    );
+    std::fs::remove_file(&surface).unwrap();
+    std::fs::remove_file(&dae).unwrap();
+    let run = make(&sb, &[]);
+    run.ok();
+    let log = format!("{}{}", run.stdout(), run.stderr());
+    assert_eq!(summary_total(&log, "reconstruct", "frames"), 1, "{log}");
+    assert_eq!(summary_total(&log, "export", "documents"), 2, "{log}");
+    assert_eq!(
+        (
+            std::fs::read(&surface).unwrap(),
+            std::fs::read(&dae).unwrap()
+        ),
+        before
+    );
+    assert!(
+        make(&sb, &["-q"]).code() == 0,
+        "not up to date after the remake"
+    );
 }

@@ -366,6 +366,8 @@ fn read_to_map(path: &Path) -> Result<(std::fs::File, Vec<u8>, Header), GridErro
         .map_err(read_error)?;
     let header = check_header(&bytes, file_len).map_err(|what| format_error(path, what))?;
     let end = checked_end(&header, file_len).map_err(|what| format_error(path, what))?;
+    // Sized once: the length is known (and within the file), no copies while it grows.
+    bytes.reserve_exact(end as usize - bytes.len());
     (&mut file)
         .take(end - HEADER_LEN as u64)
         .read_to_end(&mut bytes)
