@@ -84,7 +84,7 @@ demo: build
 # plays them (out/city/viewer/: three.js bundled beside it, so it needs no network; it opens
 # from disk or from any static server).
 viewer: build node-deps
-	$(MAKE) --no-print-directory -f pipelines/city.mk glb
+	$(MAKE) --no-print-directory -f pipelines/city.mk -j $(JOBS) glb
 	python3 tools/viewer/build.py out/city/viewer out/city/glb scenes/city/flood.toml
 
 # Headless Blender renders of a few demo frames (tools/preview.py: Cycles on the CPU). Runs the
