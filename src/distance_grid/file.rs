@@ -439,7 +439,7 @@ fn check_header(bytes: &[u8], file_len: u64) -> Result<Header, String> {
         }
         return Err("not a floodsph grid file (bad magic number)".into());
     }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    let version = Reader { bytes, at: 8 }.u32();
     if version != VERSION {
         return Err(format!(
             "grid format version {VERSION} expected, found {version}"

@@ -93,12 +93,30 @@ impl LayerBytes for Streamed<'_> {
     }
 }
 
+/// The `N` bytes of `b` (whose length is `N`: the pieces of a `feed` of unit `N` split exactly).
+fn le<const N: usize>(b: &[u8]) -> [u8; N] {
+    let mut bytes = [0; N];
+    bytes.copy_from_slice(b);
+    bytes
+}
+
 fn u64_from(source: &mut dyn LayerBytes) -> io::Result<u64> {
     let mut value = 0;
-    source.feed(8, 8, &mut |b| {
-        value = u64::from_le_bytes(b.try_into().unwrap());
-    })?;
+    source.feed(8, 8, &mut |b| value = u64::from_le_bytes(le(b)))?;
     Ok(value)
+}
+
+/// The next `n` 4-byte values, each converted by `from`.
+fn values_from<T>(
+    source: &mut dyn LayerBytes,
+    n: usize,
+    from: fn([u8; 4]) -> T,
+) -> io::Result<Vec<T>> {
+    let mut values = Vec::with_capacity(n);
+    source.feed(4 * n, 4, &mut |b| {
+        values.extend(b.chunks_exact(4).map(|c| from(le(c))))
+    })?;
+    Ok(values)
 }
 
 /// The map in a layer of `layer_len` bytes for a grid of `bricks` bricks and `faces` faces;
@@ -133,30 +151,24 @@ pub(super) fn read(
         return Ok(None);
     }
     let (slots, cells, values) = (slots as usize, cells as usize, values as usize);
-    let mut slot_map = Vec::with_capacity(slots);
-    source.feed(4 * slots, 4, &mut |b| {
-        slot_map.extend(
-            b.chunks_exact(4)
-                .map(|c| u32::from_le_bytes(c.try_into().unwrap())),
-        );
-    })?;
+    let slot_map = values_from(source, slots, u32::from_le_bytes)?;
     let mut parsed = Vec::with_capacity(cells);
     let mut valid = true;
     source.feed(4 * words * cells, 4 * words, &mut |b| {
         for c in b.chunks_exact(4 * words) {
-            let word = |k: usize| u32::from_le_bytes(c[4 * k..4 * k + 4].try_into().unwrap());
+            let word = |k: usize| u32::from_le_bytes(le(&c[4 * k..4 * k + 4]));
             let flags = word(3);
-            let order = match flags >> 8 {
-                0 => ResidualOrder::None,
-                1 => ResidualOrder::Linear,
-                2 => ResidualOrder::Quadratic,
-                _ => ResidualOrder::None,
-            };
-            valid &= flags >> 8 <= 2 && flags & !0x301 == 0;
+            // Bit 0 the whole ball, bits 8-9 the residual's order (0, 1 or 2); nothing else.
+            valid &= flags & !0x301 == 0 && flags >> 8 <= 2;
             parsed.push(CellMap {
                 planes: [word(0), word(1), word(2)],
                 full: flags & 1 == 1,
-                order,
+                order: match flags >> 8 {
+                    1 => ResidualOrder::Linear,
+                    2 => ResidualOrder::Quadratic,
+                    // 0 (3 is refused above)
+                    _ => ResidualOrder::None,
+                },
                 residual: word(4),
             });
         }
@@ -164,13 +176,7 @@ pub(super) fn read(
     if !valid {
         return Ok(None);
     }
-    let mut residuals = Vec::with_capacity(values);
-    source.feed(4 * values, 4, &mut |b| {
-        residuals.extend(
-            b.chunks_exact(4)
-                .map(|c| f32::from_le_bytes(c.try_into().unwrap())),
-        );
-    })?;
+    let residuals = values_from(source, values, f32::from_le_bytes)?;
     Ok(VolumeMap::from_parts(
         h, side, slot_map, parsed, residuals, faces,
     ))

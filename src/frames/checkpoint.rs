@@ -84,11 +84,27 @@ pub enum StateArray<'a> {
     Scalars(&'a [f64]),
 }
 
+/// Writes the bytes it is given, in order (the save's buffered writer).
+type WriteBytes<'w> = dyn FnMut(&mut dyn Iterator<Item = u8>) -> std::io::Result<()> + 'w;
+
 impl StateArray<'_> {
     fn values(&self) -> usize {
         match self {
             StateArray::Vectors(v) => 3 * v.len(),
             StateArray::Scalars(s) => s.len(),
+        }
+    }
+
+    /// Writes the values, `f64` little-endian (x y z of each vector).
+    fn write(&self, write: &mut WriteBytes) -> std::io::Result<()> {
+        match self {
+            StateArray::Vectors(v) => write(
+                &mut v
+                    .iter()
+                    .flat_map(|v| [v.x, v.y, v.z])
+                    .flat_map(f64::to_le_bytes),
+            ),
+            StateArray::Scalars(s) => write(&mut s.iter().flat_map(|s| s.to_le_bytes())),
         }
     }
 }
@@ -284,16 +300,13 @@ impl CheckpointRef<'_> {
             }
         };
         write(&mut p.id.iter().flat_map(|id| id.0.to_le_bytes()))?;
-        for vectors in [&p.position, &p.velocity] {
-            write(
-                &mut vectors
-                    .iter()
-                    .flat_map(|v| [v.x, v.y, v.z])
-                    .flat_map(f64::to_le_bytes),
-            )?;
-        }
-        for scalars in [&p.density, &p.pressure] {
-            write(&mut scalars.iter().flat_map(|s| s.to_le_bytes()))?;
+        for array in [
+            StateArray::Vectors(&p.position),
+            StateArray::Vectors(&p.velocity),
+            StateArray::Scalars(&p.density),
+            StateArray::Scalars(&p.pressure),
+        ] {
+            array.write(&mut write)?;
         }
         write(&mut (self.solver_state.len() as u64).to_le_bytes().into_iter())?;
         match self.solver_state {
@@ -301,17 +314,7 @@ impl CheckpointRef<'_> {
             SolverStateRef::Arrays(arrays) => {
                 for array in arrays {
                     write(&mut (array.values() as u64).to_le_bytes().into_iter())?;
-                    match array {
-                        StateArray::Vectors(v) => write(
-                            &mut v
-                                .iter()
-                                .flat_map(|v| [v.x, v.y, v.z])
-                                .flat_map(f64::to_le_bytes),
-                        )?,
-                        StateArray::Scalars(s) => {
-                            write(&mut s.iter().flat_map(|s| s.to_le_bytes()))?
-                        }
-                    }
+                    array.write(&mut write)?;
                 }
                 Ok(())
             }
