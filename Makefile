@@ -8,18 +8,34 @@ PYTHON := $(VENV)/bin/python
 # Pinned so that a clean clone gets the versions the tests were written against.
 PY_PACKAGES := pandas==2.2.3 pyarrow==18.1.0 numpy==2.1.3 trimesh==4.5.3 pycollada==0.8 matplotlib==3.9.2
 # Debian tools used by tests (COLLADA schema + DAEValidator, xmllint, assimp; Chromium for
-# the viewer test; Slurm and munge for the frame stages on a scheduler, `make slurm-test`).
-APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils chromium slurm-wlm munge
+# the viewer test; Slurm and munge for the frame stages on a scheduler, `make slurm-test`;
+# Open MPI, with libclang for the bindings of the `mpi` feature, for `make mpi-test`).
+APT_PACKAGES := libxml2-utils opencollada-tools assimp-utils chromium slurm-wlm munge \
+	openmpi-bin libopenmpi-dev libclang-dev
+
+# `simulate` on MPI ranks (the `mpi` cargo feature) builds in a target directory of its own,
+# so that the lean build's binaries in target/release stay as they are.
+MPI_TARGET := target/mpi
 
 # npm packages of the glTF tests and the viewer (tools/node/package.json, pinned by its lock).
 NODE_DIR := tools/node
 
-.PHONY: all build test check demo slurm-test bench bench-floodsph bench-splashsurf report report-quick preview viewer venv apt-deps node-deps clean
+.PHONY: all build mpi-build mpi-test test check demo slurm-test bench bench-floodsph bench-splashsurf report report-quick preview viewer venv apt-deps node-deps clean
 
 all: build
 
 build:
 	$(CARGO) build --release --bins
+
+# `simulate` for `mpirun -np N` / `srun` (docs/simulate.md): $(MPI_TARGET)/release/simulate.
+mpi-build: apt-deps
+	$(CARGO) build --release --features mpi --bins --target-dir $(MPI_TARGET)
+
+# The distributed run against one process (tests/distributed.rs): the same bytes at 2 and 3
+# ranks (oversubscribed on 2 cores), a rank killed and --resume. About 5 min from clean (the
+# second build of the dependencies), 40 s after; part of `make test`.
+mpi-test: apt-deps
+	$(CARGO) test --release --features mpi --target-dir $(MPI_TARGET) --test distributed
 
 # A stamp file so the venv is made once; delete .venv to rebuild it.
 $(VENV)/.stamp:
@@ -48,6 +64,7 @@ test: venv apt-deps node-deps
 	$(CARGO) test --release --all-targets
 	$(MAKE) --no-print-directory report-quick
 	$(MAKE) --no-print-directory slurm-test
+	$(MAKE) --no-print-directory mpi-test
 
 # The frame stages as Slurm job steps (pipelines/slurm.md), on a Slurm started on this machine
 # alone for the test and stopped after it (tools/slurm_local.sh): the same bytes as plain make.
@@ -59,6 +76,7 @@ slurm-test: build apt-deps
 check:
 	$(CARGO) fmt --check
 	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) clippy --release --all-targets --features mpi --target-dir $(MPI_TARGET) -- -D warnings
 	$(MAKE) test
 
 # The whole pipeline on the default scene (the city flood), then where to look. DEMO_EXPORT

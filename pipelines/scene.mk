@@ -10,6 +10,8 @@
 #                scene's h: the grid then holds the boundary volume map for it) and FLUID_SIDE
 #   OUT          where artifacts go
 #   BIN          where the binaries are (default target/release; `make build` makes them)
+#   SIM_RUN      put before `simulate`: `SIM_RUN="mpirun -np 4" BIN=target/mpi/release` runs
+#                the simulation on 4 MPI ranks (`make mpi-build`; docs/simulate.md)
 #
 # The nearest-face grid is the expensive, cached artifact: it depends only on the mesh, on
 # GRID_PARAMS and on the grid file format (pipelines/grid-format), never on the scene file, so
@@ -17,6 +19,7 @@
 # does.
 
 BIN ?= target/release
+SIM_RUN ?=
 # This file's directory (before the include below adds to the list).
 PIPELINES := $(dir $(lastword $(MAKEFILE_LIST)))
 include $(GRID_PARAMS)
@@ -45,7 +48,7 @@ $(GRID): $(MESH) $(GRID_PARAMS) $(PIPELINES)grid-format
 # ignore dot-files); a failed run removes it first, so Make retries.
 $(FRAMES)/.complete: $(SCENE) $(GRID) $(MESH)
 	@rm -f $@
-	$(BIN)/simulate $(SCENE) --grid $(GRID) -o $(FRAMES)
+	$(SIM_RUN) $(BIN)/simulate $(SCENE) --grid $(GRID) -o $(FRAMES)
 	@touch $@
 
 # The frame stages: every frame has its own reconstruct and export target

@@ -15,6 +15,7 @@ pub mod cli;
 pub mod collada;
 pub mod collision;
 pub mod distance_grid;
+pub mod distributed;
 pub mod eos;
 pub mod export;
 pub mod frames;

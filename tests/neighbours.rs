@@ -3,6 +3,7 @@
 
 use floodsph::geometry::Vec3;
 use floodsph::neighbours::{NeighbourError, NeighbourMethod, NeighbourSearch};
+use floodsph::particles::ParticleId;
 
 /// SplitMix64: a deterministic stream of uniform numbers for test clouds.
 struct Random(u64);
@@ -128,6 +129,55 @@ fn cell_index_order_sorts_by_cell() {
     // Rebuilding on the sorted positions needs no further reordering.
     search.build(&sorted).unwrap();
     assert!(search.order().is_none());
+}
+
+#[test]
+fn ordered_by_id_the_lists_do_not_depend_on_the_input_order() {
+    // What a distributed run rests on: the same particles given in another order (and with
+    // others beside them, as a rank's halo) give each particle the same neighbours in the
+    // same order, so its sums are the same bits.
+    let mut random = Random(5);
+    let (min, max) = (Vec3::zeros(), Vec3::repeat(4.0));
+    let points: Vec<Vec3> = (0..800).map(|_| random.point(min, max)).collect();
+    let ids: Vec<ParticleId> = (0..points.len() as u32).map(ParticleId).collect();
+    // Each particle's neighbours as ids, in list order.
+    let lists_by_id = |points: &[Vec3], ids: &[ParticleId]| {
+        let mut search = NeighbourSearch::new(NeighbourMethod::CellIndex, 1.0, min, max).unwrap();
+        search.reserve(points.len()).unwrap();
+        let lists = search.build_ordered(points, Some(ids)).unwrap().clone();
+        let order: Vec<u32> = search
+            .order()
+            .map_or_else(|| (0..points.len() as u32).collect(), <[u32]>::to_vec);
+        let mut by_id = std::collections::BTreeMap::new();
+        for (i, &o) in order.iter().enumerate() {
+            let neighbours: Vec<ParticleId> = lists
+                .neighbours(i)
+                .iter()
+                .map(|&j| ids[order[j as usize] as usize])
+                .collect();
+            by_id.insert(ids[o as usize], neighbours);
+        }
+        by_id
+    };
+    let all = lists_by_id(&points, &ids);
+    // A shuffled subset: the particles with x < 2.5 (the owned slab x < 1.5 and a halo of
+    // one support radius), given in reverse order.
+    let (sub_points, sub_ids): (Vec<Vec3>, Vec<ParticleId>) = points
+        .iter()
+        .zip(&ids)
+        .filter(|(x, _)| x.x < 2.5)
+        .rev()
+        .map(|(x, id)| (*x, *id))
+        .unzip();
+    let part = lists_by_id(&sub_points, &sub_ids);
+    let mut checked = 0;
+    for (id, x) in ids.iter().zip(&points) {
+        if x.x < 1.5 {
+            assert_eq!(part[id], all[id], "particle {id:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "{checked}");
 }
 
 #[test]

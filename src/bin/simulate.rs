@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! simulate SCENE -o FRAMES_DIR [--grid GRID] [--resume] [--max-memory BYTES] [--quiet]
+//! mpirun -np N simulate ...          (built with --features mpi: N ranks, one run)
 //! ```
 
 use clap::Parser;
@@ -57,7 +58,14 @@ fn main() -> ExitCode {
         let cli = Cli::parse();
         let options = RunOptions::try_from(&cli)?;
         let scene = Scene::load(&cli.scene).file_context("reading", &cli.scene)?;
-        simulation::run(&scene, &options).file_context("simulating", &cli.scene)?;
+        // Built with the `mpi` feature, every process started by mpirun or srun is a rank of
+        // one run (one process alone is a run of one rank).
+        #[cfg(feature = "mpi")]
+        let comm = floodsph::distributed::mpi::Mpi::initialize()
+            .ok_or_else(|| CliError::bad_input("MPI was already initialised".to_string()))?;
+        #[cfg(not(feature = "mpi"))]
+        let comm = floodsph::distributed::Single;
+        simulation::run_on(&scene, &options, &comm).file_context("simulating", &cli.scene)?;
         Ok::<(), CliError>(())
     })
 }

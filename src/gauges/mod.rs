@@ -141,17 +141,36 @@ impl<'a> GaugeRecorder<'a> {
         true
     }
 
-    /// Samples every gauge at `time` (s) if a sample is due: every call without a rate, else
-    /// when `time` has reached the next multiple of the period after the last sample.
-    pub fn record(&mut self, time: f64, particles: &Particles) {
+    /// Whether [`record`](Self::record) at `time` (s) takes a sample: every call without a
+    /// rate, else when `time` has reached the next multiple of the period after the last one.
+    pub fn due(&self, time: f64) -> bool {
         if self.gauges.is_empty() {
-            return;
+            return false;
         }
-        if let (Some(period), Some(last)) = (self.period, self.last_time()) {
-            let next = ((last / period).floor() + 1.0) * period;
-            if time < next - 1e-12 * period {
-                return;
+        match (self.period, self.last_time()) {
+            (Some(period), Some(last)) => {
+                let next = ((last / period).floor() + 1.0) * period;
+                time >= next - 1e-12 * period
             }
+            _ => true,
+        }
+    }
+
+    /// Whether a particle at `x` can count in a sample: within one support radius of a
+    /// gauge's vertical (a point gauge's ball lies inside it). A sample reads nothing else,
+    /// so the particles passing this, in their order, give the same sample as all of them.
+    pub fn near(&self, x: &Vec3) -> bool {
+        let h2 = self.kernels.support_radius_sq;
+        self.gauges.iter().any(|g| {
+            let (dx, dy) = (x.x - g.position[0], x.y - g.position[1]);
+            dx * dx + dy * dy < h2
+        })
+    }
+
+    /// Samples every gauge at `time` (s) if a sample is [`due`](Self::due).
+    pub fn record(&mut self, time: f64, particles: &Particles) {
+        if !self.due(time) {
+            return;
         }
         self.rows.push(time);
         for g in 0..self.gauges.len() {

@@ -4,7 +4,9 @@
 //! `n + 2^I i + 2^(I+J) j + 2^(I+J+K) k`, with `2^I > N`, `2^J > ⌊Bx/h⌋`, `2^K > ⌊By/h⌋` and
 //! `2^L > ⌊Bz/h⌋` bits for `k`, checking `I + J + K + L ≤ 64`. An LSD radix sort of the keys
 //! (`radix_sort.rs`) orders particles by cell (z, then y, then x) and, within a cell, by index:
-//! since `n` is inside the key, the sorted keys *are* the new particle order.
+//! since `n` is inside the key, the sorted keys *are* the new particle order. Given the
+//! particles' ids (the solver does), each cell's run of keys is then ordered by id
+//! ([`order_cells_by`]), so the order depends only on which particles are present.
 //!
 //! Non-empty cells: choice made here, a sorted cell list instead of the paper's hash table.
 //! The sorted keys hand us the list of non-empty cells in ascending code for free, and because
@@ -35,6 +37,7 @@ use super::{
     bits_above, write_within_lanes, CellGrid, NeighbourError, NeighbourLists, LANE_PADDING,
 };
 use crate::geometry::Vec3;
+use crate::particles::ParticleId;
 use rayon::prelude::*;
 
 /// Rows of neighbour cells: `(dj, dk)` in {−1, 0, 1}².
@@ -141,13 +144,13 @@ impl CellIndex {
         c[0] as u64 | (c[1] as u64) << self.x_bits | (c[2] as u64) << (self.x_bits + self.y_bits)
     }
 
-    pub fn build(&mut self, positions: &[Vec3], lists: &mut NeighbourLists) {
-        let n = positions.len();
+    /// The sort of [`build`](Self::build) alone: the keys sorted and the new order
+    /// ([`order`](Self::order)), without the lists.
+    pub fn sort(&mut self, positions: &[Vec3], ids: Option<&[ParticleId]>) {
         let shift = self.particle_bits;
         let mask = (1u64 << shift) - 1;
-
         let mut keys = std::mem::take(&mut self.keys);
-        keys.resize(n, 0);
+        keys.resize(positions.len(), 0);
         let this = &*self;
         keys.par_iter_mut()
             .zip(positions.par_iter())
@@ -156,12 +159,29 @@ impl CellIndex {
                 *key = index as u64 | this.code(this.grid.cell(x)) << shift;
             });
         self.sorter.sort(&mut keys, shift + self.cell_bits());
+        if let Some(ids) = ids {
+            order_cells_by(&mut keys, shift, ids);
+        }
         self.keys = keys;
 
         self.order.clear();
         self.order
             .extend(self.keys.iter().map(|&k| (k & mask) as u32));
         self.identity = self.order.iter().enumerate().all(|(i, &o)| i as u32 == o);
+    }
+
+    /// The lists of `positions`; with `ids`, the particles of a cell are ordered by id
+    /// instead of by index (see [`order_cells_by`]).
+    pub fn build(
+        &mut self,
+        positions: &[Vec3],
+        ids: Option<&[ParticleId]>,
+        lists: &mut NeighbourLists,
+    ) {
+        self.sort(positions, ids);
+        let n = positions.len();
+        let shift = self.particle_bits;
+
         let order = &self.order;
         for (a, axis) in [&mut self.sorted_x, &mut self.sorted_y, &mut self.sorted_z]
             .into_iter()
@@ -299,4 +319,29 @@ impl CellIndex {
             }
         }
     }
+}
+
+/// Orders the particles of each cell (each run of equal cell code in the sorted `keys`) by
+/// their id, in place. Why: the radix sort keeps the previous order within a cell, which
+/// depends on the history of the array; by id, the order of a cell's particles (and so every
+/// neighbour list's order, and every sum over it) depends only on which particles are there.
+/// A process that holds part of the fluid (one rank of a distributed run, with its halo)
+/// then sums each of its particles' neighbours in the same order as one process holding all
+/// of it, and gets the same bits. Cells hold a handful of particles, mostly already in order
+/// from the last step: an insertion sort.
+fn order_cells_by(keys: &mut [u64], shift: u32, ids: &[ParticleId]) {
+    let mask = (1u64 << shift) - 1;
+    let id = |key: u64| ids[(key & mask) as usize];
+    keys.par_chunk_by_mut(|a, b| a >> shift == b >> shift)
+        .for_each(|cell| {
+            for i in 1..cell.len() {
+                let key = cell[i];
+                let mut j = i;
+                while j > 0 && id(cell[j - 1]) > id(key) {
+                    cell[j] = cell[j - 1];
+                    j -= 1;
+                }
+                cell[j] = key;
+            }
+        });
 }

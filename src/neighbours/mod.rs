@@ -32,6 +32,7 @@ mod uniform_grid;
 
 use crate::cli::{Classify, ExitKind};
 use crate::geometry::Vec3;
+use crate::particles::ParticleId;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -500,6 +501,18 @@ impl NeighbourSearch {
     /// order given by [`order`](Self::order). Fails only if the particle count exceeds what
     /// [`reserve`](Self::reserve) allowed (the cell-index key budget).
     pub fn build(&mut self, positions: &[Vec3]) -> Result<&NeighbourLists, NeighbourError> {
+        self.build_ordered(positions, None)
+    }
+
+    /// [`build`](Self::build), with the cell-index method ordering the particles of a cell by
+    /// their `ids` rather than by index: the order, and so the sums over the lists, then
+    /// depend only on the particles present, not on the order they were given in (what a
+    /// distributed run needs to give one process's bits). The other methods do not reorder.
+    pub fn build_ordered(
+        &mut self,
+        positions: &[Vec3],
+        ids: Option<&[ParticleId]>,
+    ) -> Result<&NeighbourLists, NeighbourError> {
         if positions.len() > u32::MAX as usize {
             return Err(NeighbourError::TooManyParticles {
                 particles: positions.len(),
@@ -512,7 +525,7 @@ impl NeighbourSearch {
                     search.check_budget(positions.len(), h, self.domain_size)?;
                     search.set_capacity(positions.len());
                 }
-                search.build(positions, &mut self.lists)
+                search.build(positions, ids, &mut self.lists)
             }
             Method::SpatialHash(search) => search.build(positions, &mut self.lists),
             Method::UniformGrid(search) => search.build(positions, &mut self.lists),
@@ -532,6 +545,26 @@ impl NeighbourSearch {
             Method::CellIndex(search) => search.order(),
             _ => None,
         }
+    }
+
+    /// The order [`build_ordered`](Self::build_ordered) would give `positions` (new index
+    /// `i` is old index `order[i]`; `None`: already in order), without building lists: how
+    /// particles gathered from several processes are put back in one process's order. The
+    /// cell-index method only (the others keep the given order: `None`).
+    pub fn cell_order(
+        &mut self,
+        positions: &[Vec3],
+        ids: &[ParticleId],
+    ) -> Result<Option<&[u32]>, NeighbourError> {
+        if let Method::CellIndex(search) = &mut self.method {
+            if !search.fits(positions.len()) {
+                let h = 1.0 / self.grid.inverse_cell;
+                search.check_budget(positions.len(), h, self.domain_size)?;
+                search.set_capacity(positions.len());
+            }
+            search.sort(positions, Some(ids));
+        }
+        Ok(self.order())
     }
 
     /// The lists of the last build.

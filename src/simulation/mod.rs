@@ -20,10 +20,12 @@
 
 pub mod memory;
 pub mod setup;
+mod share;
 
 use crate::cli::{Classify, ExitKind};
 use crate::collision::CollisionError;
 use crate::distance_grid::GridError;
+use crate::distributed::{Communicator, Single};
 use crate::frames::{
     Checkpoint, CheckpointRef, FrameWriter, FramesError, SolverStateRef, StateArray,
 };
@@ -35,6 +37,7 @@ use crate::particles::Particles;
 use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::solver::{Solver, SolverError, StepStats};
+use share::Share;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -200,6 +203,8 @@ pub enum SimulationError {
         /// What to change in the scene, for the time stepping the run used.
         hint: &'static str,
     },
+    #[error("another rank of the run failed at frame {frame} (its error is above); frames up to {written} are kept")]
+    PeerFailed { frame: u32, written: u32 },
 }
 
 /// The remedy a blow-up message suggests: an adaptive run already has adaptive stepping, so it is
@@ -230,7 +235,9 @@ impl Classify for SimulationError {
             | SimulationError::FluidInsideModel { .. }
             | SimulationError::NoFluid { .. }
             | SimulationError::TooLarge { .. } => ExitKind::BadInput,
-            SimulationError::BlowUp { .. } => ExitKind::Runtime,
+            SimulationError::BlowUp { .. } | SimulationError::PeerFailed { .. } => {
+                ExitKind::Runtime
+            }
         }
     }
 }
@@ -245,6 +252,17 @@ struct Clock {
 
 /// Runs `scene` to its end (or resumes it), writing frames into `options.output`.
 pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, SimulationError> {
+    run_on(scene, options, &Single)
+}
+
+/// [`run`] as one of the processes of `comm` (`crate::distributed`): each advances its slab
+/// of the fluid, and the first writes the frames, the checkpoints and the loads (the others
+/// write nothing); every process returns the run's summary.
+pub fn run_on(
+    scene: &Scene,
+    options: &RunOptions,
+    comm: &dyn Communicator,
+) -> Result<RunSummary, SimulationError> {
     // First, from the particle count alone: a scene too large must be refused before the mesh,
     // the grid or a single particle is loaded, not abort in the allocator.
     let needs = memory::estimate(scene);
@@ -331,17 +349,31 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         (particles, clock)
     };
     let particles_initial = particles.len();
+    let mut share = Share::new(comm, scene, &particles.position)?;
     // Before the writer touches the output directory: the last check that can refuse the run
     // (the cell-index keys' bit budget for this many particles in this domain).
-    let first = solver
-        .initialise_with(&mut particles, collider.walls())
+    let restored_accelerations = restored
+        .as_mut()
+        .and_then(|state| state.as_mut())
+        .map(|state| &mut state.0);
+    let first = share
+        .initialise(
+            &mut solver,
+            &mut particles,
+            restored_accelerations,
+            collider.walls(),
+        )
         .map_err(SimulationError::Solver)?;
-    let mut writer = if options.resume {
-        FrameWriter::resume(&options.output, scene, clock.frame + 1)?
-    } else {
-        FrameWriter::new(&options.output, scene)?
+    let mut writer = match (share.is_root(), options.resume) {
+        (false, _) => None,
+        (true, true) => Some(FrameWriter::resume(
+            &options.output,
+            scene,
+            clock.frame + 1,
+        )?),
+        (true, false) => Some(FrameWriter::new(&options.output, scene)?),
     };
-    if let Some(obstacle) = &obstacle {
+    if let (Some(obstacle), Some(writer)) = (&obstacle, writer.as_mut()) {
         let hash = blake3::Hash::from_bytes(obstacle.grid.mesh_hash());
         writer.set_model_mesh_hash(hash.to_hex().to_string());
     }
@@ -362,30 +394,51 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
             }));
         }
     } else {
-        gauges.record(clock.time, &particles);
+        share.record_gauges(&mut gauges, clock.time, &particles)?;
     }
     let mut record = |clock: &Clock,
                       particles: &Particles,
                       solver: &Solver,
+                      share: &mut Share,
                       gauges: &GaugeRecorder,
                       loads: &mut Option<LoadRecorder>| {
-        if let Some(loads) = loads {
-            loads.record(clock.frame, clock.time, solver.wall_loads());
+        let result = (|| {
+            let objects = collider.walls().map_or(0, |w| w.object_count());
+            let whole = share.frame(particles, solver, objects)?;
+            let (Some(writer), Some(frame)) = (writer.as_mut(), whole) else {
+                return Ok(());
+            };
+            if let Some(loads) = loads {
+                loads.record(clock.frame, clock.time, &frame.loads);
+            }
+            let (particles, accelerations) = (&frame.particles, &frame.accelerations);
+            writer.write_frame(clock.frame, clock.time, particles)?;
+            let histories = (gauges.rows(), loads.as_ref().map_or(&[][..], |l| l.rows()));
+            save_checkpoint(
+                &options.output,
+                scene,
+                clock,
+                particles,
+                (accelerations, &solver.warm_start(), histories),
+            )
+        })();
+        // A rank that cannot go on stops them all here, not in the next step's exchange.
+        if share.all_ok(result.is_ok()) {
+            return Ok(());
         }
-        writer.write_frame(clock.frame, clock.time, particles)?;
-        let histories = (gauges.rows(), loads.as_ref().map_or(&[][..], |l| l.rows()));
-        save_checkpoint(
-            &options.output,
-            scene,
-            clock,
-            particles,
-            (solver, histories),
-        )
+        result.and(Err(SimulationError::PeerFailed {
+            frame: clock.frame,
+            written: clock.frame.saturating_sub(1),
+        }))
     };
     if !options.resume {
-        record(&clock, &particles, &solver, &gauges, &mut loads)?;
+        record(&clock, &particles, &solver, &mut share, &gauges, &mut loads)?;
     }
+    let root = share.is_root();
     let write_histories = |gauges: &GaugeRecorder, loads: &Option<LoadRecorder>| {
+        if !root {
+            return Ok(());
+        }
         gauges::files::write_gauges(&options.output, scene, gauges)?;
         if let Some(loads) = loads {
             gauges::files::write_loads(&options.output, scene, loads)?;
@@ -394,7 +447,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     };
 
     let last_frame = scene.frame_count() - 1;
-    let progress = Progress::new(last_frame as u64, "frames", options.quiet);
+    let progress = Progress::new(last_frame as u64, "frames", options.quiet || !root);
     progress.set_position(clock.frame as u64);
     let mut frames_written = u32::from(!options.resume);
     let (mut steps, mut particle_steps) = (0u64, 0u64);
@@ -405,13 +458,13 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
         let target = scene.frame_time(clock.frame + 1);
         loop {
             let remaining = target - clock.time;
-            let (dt, lands) = land_on(solver.next_dt(&stepping), remaining);
-            last = solver.step(&mut particles, dt, collider.as_ref());
+            let (dt, lands) = land_on(share.time_step(solver.next_dt(&stepping)), remaining);
+            last = share.step(&mut solver, &mut particles, dt, collider.as_ref());
             clock.time = if lands { target } else { clock.time + dt };
             clock.step += 1;
             clock.removed += last.removed as u64;
             steps += 1;
-            particle_steps += particles.len() as u64;
+            particle_steps += last.particles as u64;
             max_compression = max_compression.max(last.max_compression);
             solves.add(&last);
             if let Some((reason, hint)) = breakdown(&last, &speed_limit) {
@@ -425,19 +478,19 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
                     hint: hint.unwrap_or_else(|| blow_up_hint(&scene.solver, &stepping)),
                 });
             }
-            gauges.record(clock.time, &particles);
+            share.record_gauges(&mut gauges, clock.time, &particles)?;
             if lands {
                 break;
             }
         }
         clock.frame += 1;
-        record(&clock, &particles, &solver, &gauges, &mut loads)?;
+        record(&clock, &particles, &solver, &mut share, &gauges, &mut loads)?;
         frames_written += 1;
         progress.set_position(clock.frame as u64);
         progress.set_message(format!(
             "t = {:.3} s, {} particles{}",
             clock.time,
-            particles.len(),
+            last.particles,
             last.solve.map_or_else(String::new, |s| format!(
                 ", {} + {} iterations, density error {:.4} %",
                 s.density_iterations,
@@ -449,7 +502,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
     write_histories(&gauges, &loads)?;
     let summary = RunSummary {
         particles_initial,
-        particles_final: particles.len(),
+        particles_final: last.particles,
         frames_written,
         last_frame,
         steps,
@@ -535,6 +588,10 @@ pub fn breakdown(stats: &StepStats, limit: &SpeedLimit) -> Option<(String, Optio
     None
 }
 
+/// The solver's state of a checkpoint: accelerations, DFSPH's warm starts, and the gauge and
+/// load histories.
+type SolverArrays<'a> = (&'a [Vec3], &'a [f64], (&'a [f64], &'a [f64]));
+
 /// Writes the checkpoint of the state after a frame: the particles in the solver's memory order
 /// and, as the solver state, its accelerations, then the gauges' and loads' histories (each as
 /// a `u64` count of f64 values, then the values, little-endian), which a resumed run puts back.
@@ -543,17 +600,15 @@ fn save_checkpoint(
     scene: &Scene,
     clock: &Clock,
     particles: &Particles,
-    (solver, (gauge_rows, load_rows)): (&Solver, (&[f64], &[f64])),
+    (accelerations, warm_start, (gauge_rows, load_rows)): SolverArrays,
 ) -> Result<(), SimulationError> {
-    let accelerations = solver.accelerations();
-    let warm_start = solver.warm_start();
     // Written straight into the file (no blob of 24 bytes a particle at the run's peak).
     // DFSPH's warm starts last; WCSPH writes none (its checkpoints stay as they were).
     let arrays = [
         StateArray::Vectors(accelerations),
         StateArray::Scalars(gauge_rows),
         StateArray::Scalars(load_rows),
-        StateArray::Scalars(&warm_start),
+        StateArray::Scalars(warm_start),
     ];
     let count = if warm_start.is_empty() { 3 } else { 4 };
     CheckpointRef {

@@ -47,6 +47,7 @@ pub use parameters::{
 
 use crate::cli::{Classify, ExitKind};
 use crate::collision::Collider;
+use crate::distributed::Slab;
 use crate::geometry::Vec3;
 use crate::kernels::Kernels;
 pub use crate::neighbours::NeighbourMethod;
@@ -116,6 +117,18 @@ impl StepStats {
     }
 }
 
+/// What a process that holds part of the fluid does within a step (`crate::distributed`):
+/// the solver calls it between the drift and the neighbour search, and keeps only the
+/// particles it owns afterwards.
+pub trait Halo {
+    /// After the drift: hands over the particles this process no longer owns, and appends
+    /// those it now owns and copies of the other processes' particles within two support
+    /// radii of its own ("ghosts": their densities, summed here, are then exact within one).
+    fn exchange(&mut self, particles: &mut Particles);
+    /// The positions this process owns.
+    fn slab(&self) -> Slab;
+}
+
 /// The SPH solver with its reused buffers.
 pub struct Solver {
     params: FluidParameters,
@@ -138,6 +151,14 @@ pub struct Solver {
     last: StepStats,
     /// The DFSPH solver (`None`: WCSPH). Boxed: most of its size is buffers anyway.
     dfsph: Option<Box<bender2015::Dfsph>>,
+    /// With a [`Halo`]: which particles of the force pass this process owns.
+    owned: Vec<bool>,
+    /// The ghosts of the last force pass are still in the particles (the continuity density
+    /// drifts with their velocities before the next drift drops them).
+    ghosts: bool,
+    /// With a [`Halo`] and walls in the sums: per particle, the object of its wall sample
+    /// and the sample's acceleration (`u32::MAX` and zero without one).
+    wall_terms: Vec<(u32, Vec3)>,
 }
 
 impl Solver {
@@ -169,6 +190,9 @@ impl Solver {
             loads: Vec::new(),
             last: StepStats::default(),
             dfsph: None,
+            owned: Vec::new(),
+            ghosts: false,
+            wall_terms: Vec::new(),
         })
     }
 
@@ -260,6 +284,51 @@ impl Solver {
         Ok(self.last)
     }
 
+    /// [`initialise_with`](Self::initialise_with) on the part of the fluid `halo` gives this
+    /// process (`particles` is all of it or any part: the exchange sorts it out). WCSPH with
+    /// the summation density only (the continuity density and DFSPH need exchanges within
+    /// the step, which [`Halo`] does not make).
+    pub fn initialise_with_halo(
+        &mut self,
+        particles: &mut Particles,
+        walls: Option<&dyn WallModel>,
+        halo: &mut dyn Halo,
+    ) -> Result<StepStats, SolverError> {
+        self.check_halo()?;
+        let (removed, non_finite) = self.remove_outside(particles);
+        halo.exchange(particles);
+        self.search.reserve(particles.len())?;
+        self.update_forces(particles, walls, Some(halo))?;
+        self.measure(particles);
+        self.last.removed = removed;
+        self.last.non_finite = non_finite;
+        Ok(self.last)
+    }
+
+    /// Refuses what [`Halo`] cannot distribute.
+    fn check_halo(&self) -> Result<(), SolverError> {
+        let refuse = |field: &str, expected: &str| {
+            Err(SolverError::Parameter {
+                field: field.into(),
+                expected: expected.into(),
+            })
+        };
+        if self.dfsph.is_some() {
+            return refuse(
+                "solver.kind",
+                "\"wcsph\" in a distributed run (DFSPH is not distributed yet)",
+            );
+        }
+        if self.search.method() != NeighbourMethod::CellIndex {
+            return refuse(
+                "neighbour_search.method",
+                "\"cell-index\" in a distributed run (its order is what makes the ranks' sums \
+                 those of one process)",
+            );
+        }
+        Ok(())
+    }
+
     /// The force of the fluid on each object of the model at the last step, N (empty without a
     /// wall model in the sums).
     pub fn wall_loads(&self) -> &[Vec3] {
@@ -321,6 +390,29 @@ impl Solver {
         if self.dfsph.is_some() {
             return self.step_dfsph(particles, dt, collider);
         }
+        self.step_in(particles, dt, collider, None)
+    }
+
+    /// [`step`](Self::step) on this process's part of the fluid, after
+    /// [`initialise_with_halo`](Self::initialise_with_halo): the statistics are of the
+    /// particles it owns (the caller combines the processes').
+    pub fn step_with_halo(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+        halo: &mut dyn Halo,
+    ) -> StepStats {
+        self.step_in(particles, dt, collider, Some(halo))
+    }
+
+    fn step_in(
+        &mut self,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+        mut halo: Option<&mut dyn Halo>,
+    ) -> StepStats {
         let walls = collider.walls();
         if self.acceleration.len() != particles.len() {
             // Particles were added or removed by the caller: start from a consistent state.
@@ -342,8 +434,14 @@ impl Solver {
             // density diffusion blew up within 0.13 s that way).
             self.drift_density(particles, walls, dt);
         }
+        if self.ghosts {
+            self.drop_ghosts(particles);
+        }
         let (collision, (removed, non_finite)) = self.drift(particles, dt, collider);
-        if let Err(error) = self.update_forces(particles, walls) {
+        if let Some(halo) = halo.as_deref_mut() {
+            halo.exchange(particles);
+        }
+        if let Err(error) = self.update_forces(particles, walls, halo) {
             panic!(
                 "{}: call Solver::initialise after adding particles",
                 crate::cli::chain(&error)
@@ -395,7 +493,7 @@ impl Solver {
                 self.dfsph = Some(dfsph);
                 result?;
             }
-            None => self.update_forces(particles, walls)?,
+            None => self.update_forces(particles, walls, None)?,
         }
         self.measure(particles);
         Ok(())
@@ -436,12 +534,25 @@ impl Solver {
 
     /// Neighbours, density (summation) or pressure from the density (continuity), the walls'
     /// samples and terms, and the force pass.
+    ///
+    /// With a `halo`, `particles` holds this process's particles and its ghosts: after the
+    /// pass only the particles it owns are kept (in their order, with their accelerations),
+    /// and the loads count only theirs.
     fn update_forces(
         &mut self,
         particles: &mut Particles,
         walls: Option<&dyn WallModel>,
+        halo: Option<&mut dyn Halo>,
     ) -> Result<(), SolverError> {
         self.neighbours(particles, |_| {})?;
+        if let Some(halo) = &halo {
+            let slab = halo.slab();
+            particles
+                .position
+                .par_iter()
+                .map(|x| slab.owns(x))
+                .collect_into_vec(&mut self.owned);
+        }
         let continuity = self.params.density_model == DensityModel::Continuity;
         if continuity {
             self.pressure_from_density(particles);
@@ -504,10 +615,59 @@ impl Solver {
                     &mut self.loads,
                     walls.object_count(),
                 );
+                if halo.is_some() {
+                    // This process's loads count its ghosts: rank 0 sums the terms instead.
+                    crate::walls::terms_per_particle(
+                        &self.walls,
+                        particles.len(),
+                        &mut self.wall_terms,
+                    );
+                }
             }
             None => self.loads.clear(),
         }
+        if halo.is_some() {
+            let lists = self.search.lists();
+            self.last.neighbour_pairs = self
+                .owned
+                .par_iter()
+                .enumerate()
+                .filter(|(_, &owned)| owned)
+                .map(|(i, _)| lists.neighbours(i).len())
+                .sum();
+            // The summation density needs nothing of the ghosts until the next exchange;
+            // the continuity density drifts with the velocities of those within reach,
+            // which their last kick here gives exactly (their own neighbours, within two
+            // support radii of this process's particles, are all here).
+            self.ghosts = true;
+            if !continuity {
+                self.drop_ghosts(particles);
+            }
+        }
         Ok(())
+    }
+
+    /// Drops the ghosts of the last force pass with a [`Halo`]: the owned particles keep
+    /// their order and accelerations. The wall samples and lists index the dropped order from
+    /// here on, so nothing reads them before the next force pass rebuilds them.
+    fn drop_ghosts(&mut self, particles: &mut Particles) {
+        particles.retain(&self.owned);
+        let mut owned = self.owned.iter();
+        self.acceleration
+            .retain(|_| *owned.next().unwrap_or(&false));
+        if !self.wall_terms.is_empty() {
+            let mut owned = self.owned.iter();
+            self.wall_terms.retain(|_| *owned.next().unwrap_or(&false));
+        }
+        self.ghosts = false;
+    }
+
+    /// With a [`Halo`] and walls in the sums: per particle (in the particles' order), the
+    /// model object of its wall sample at the last force pass and the sample's acceleration,
+    /// m/s² (`u32::MAX` and zero without one): what [`wall_loads`](Self::wall_loads) sums,
+    /// for summing the processes' particles in one process's order. Empty otherwise.
+    pub fn wall_terms(&self) -> &[(u32, Vec3)] {
+        &self.wall_terms
     }
 
     /// The neighbour lists of the particles' positions; with cell indexing the particles are
@@ -518,7 +678,9 @@ impl Solver {
         particles: &mut Particles,
         mut also: impl FnMut(&[u32]),
     ) -> Result<(), SolverError> {
-        let lists = self.search.build(&particles.position)?;
+        let lists = self
+            .search
+            .build_ordered(&particles.position, Some(&particles.id))?;
         self.last.neighbour_pairs = lists.pair_count();
         if let Some(order) = self.search.order() {
             particles.permute(order, &mut self.permute_scratch);
@@ -569,34 +731,50 @@ impl Solver {
     }
 
     /// Maxima (exact in any order) and the kinetic energy (fixed chunks, summed in order).
+    /// Of the particles this process owns, when it holds ghosts.
     fn measure(&mut self, particles: &Particles) {
         let max = |a: f64, b: f64| a.max(b);
-        self.last.particles = particles.len();
-        self.last.max_speed = particles
-            .velocity
-            .par_iter()
-            .map(|v| v.norm())
-            .reduce(|| 0.0, max);
-        self.last.max_acceleration = self
-            .acceleration
-            .par_iter()
-            .map(|a| a.norm())
-            .reduce(|| 0.0, max);
+        let (ghosts, owned) = (self.ghosts, &self.owned[..]);
+        let own = |i: usize| !ghosts || owned[i];
+        self.last.particles = if ghosts {
+            owned.iter().filter(|&&o| o).count()
+        } else {
+            particles.len()
+        };
+        let largest = |values: &[Vec3]| {
+            values
+                .par_iter()
+                .enumerate()
+                .map(|(i, v)| if own(i) { v.norm() } else { 0.0 })
+                .reduce(|| 0.0, max)
+        };
+        self.last.max_speed = largest(&particles.velocity);
+        self.last.max_acceleration = largest(&self.acceleration);
         let rho0 = self.params.rest_density;
         self.last.max_compression = particles
             .density
             .par_iter()
-            .map(|rho| ((rho - rho0) / rho0).max(0.0))
+            .enumerate()
+            .map(|(i, rho)| {
+                if own(i) {
+                    ((rho - rho0) / rho0).max(0.0)
+                } else {
+                    0.0
+                }
+            })
             .reduce(|| 0.0, max);
         let m = self.params.particle_mass;
         self.energy_chunks.clear();
         particles
             .velocity
             .par_chunks(CHUNK)
-            .map(|chunk| {
+            .enumerate()
+            .map(|(c, chunk)| {
                 chunk
                     .iter()
-                    .map(|v| 0.5 * m * v.norm_squared())
+                    .enumerate()
+                    .filter(|(k, _)| own(c * CHUNK + k))
+                    .map(|(_, v)| 0.5 * m * v.norm_squared())
                     .sum::<f64>()
             })
             .collect_into_vec(&mut self.energy_chunks);

@@ -150,6 +150,20 @@ pub fn add_forces(
         acceleration[i as usize] += a;
         loads[object as usize] -= a * fluid.particle_mass;
     }
-
     samples.accelerations = scratch;
+}
+
+/// Per particle of `particles`, the object of its sample and the sample's wall acceleration
+/// of the last [`add_forces`] (`u32::MAX` and zero for a particle without a sample).
+pub fn terms_per_particle(samples: &WallSamples, particles: usize, terms: &mut Vec<(u32, Vec3)>) {
+    terms.clear();
+    terms.resize(particles, (u32::MAX, Vec3::zeros()));
+    for ((&i, &object), a) in samples
+        .particle
+        .iter()
+        .zip(&samples.object)
+        .zip(&samples.accelerations)
+    {
+        terms[i as usize] = (object, *a);
+    }
 }

@@ -1,0 +1,370 @@
+//! One scene on several processes (MPI ranks): the fluid cut into slabs, one per rank
+//! (`slabs.rs`), each rank advancing the particles it owns with copies of its neighbours'
+//! particles within reach (the halo), the ranks agreeing on one time step and combining their
+//! statistics, and rank 0 gathering each frame to write it as one process would.
+//!
+//! Same bits as one process: the solver orders each cell's particles by id
+//! (`neighbours::cell_index`), so a particle's neighbours, and every sum over them, come in
+//! the same order whichever particles beside them a rank holds; a halo of two support radii
+//! gives every neighbour of an owned particle its exact density (its own neighbours are all
+//! there); the time step is the minimum of the ranks' steps, each a non-increasing function of
+//! the rank's largest speed and acceleration, so it is the step of the largest over all; rank
+//! 0 puts a gathered frame back in one process's memory order ([`Domain::gather`]) and sums
+//! the loads on the model over it in that order. The frames, checkpoints and loads are then
+//! byte-identical to a single process's, whatever the rank count (tests/distributed.rs).
+//!
+//! The continuity density drifts with the neighbours' mid-step velocities before the drift:
+//! the solver keeps the ghosts of a force pass until then (`solver::Halo`), their last kick
+//! exact within one support radius of the rank's particles (their own neighbours are in the
+//! halo, and their densities are state, sent with them).
+//!
+//! The messages of a step: one all-to-all of the particles that change owner and the halo
+//! copies ([`RECORD`] f64 a particle), and one reduction of the step's statistics; at a
+//! frame, one gather to rank 0 and the rebalancing histogram; at a gauge sample, a gather of
+//! the particles near the gauges ([`Domain::gather_near`]).
+//!
+//! What it does not do (yet): write a frame from every rank (rank 0 gathers it, so it needs
+//! the whole frame's memory), DFSPH (its solves need exchanges within the step),
+//! decompositions other than slabs; every rank loads the whole grid and, at the start, makes
+//! (or reads from the checkpoint) the whole fluid before keeping its slab. The communication itself is behind
+//! [`Communicator`]: `mpi.rs` (the `mpi` cargo feature) over MPI, [`Single`] for one process.
+
+pub mod slabs;
+
+#[cfg(feature = "mpi")]
+pub mod mpi;
+
+pub use slabs::{Slab, Slabs};
+
+use crate::geometry::Vec3;
+use crate::neighbours::{NeighbourError, NeighbourSearch};
+use crate::particles::{ParticleId, Particles};
+use crate::solver::{Halo, StepStats};
+
+/// f64 values a particle travels as between ranks: id, position, velocity, density, pressure.
+pub const RECORD: usize = 9;
+
+/// f64 values a particle of a gathered frame travels as: [`RECORD`], its acceleration, and
+/// its wall sample's object (−1 without one) and acceleration.
+pub const FRAME_RECORD: usize = RECORD + 7;
+
+/// A frame of the whole fluid, gathered on rank 0.
+pub struct Gathered {
+    /// In one process's memory order.
+    pub particles: Particles,
+    pub accelerations: Vec<Vec3>,
+    /// The forces on the model's objects, N, summed in one process's order.
+    pub loads: Vec<Vec3>,
+}
+
+/// The collective operations a distributed run uses, on every rank at once.
+pub trait Communicator {
+    fn rank(&self) -> usize;
+    fn size(&self) -> usize;
+    /// `send[r]` goes to rank `r`; `received` is replaced by what every rank sent here, in
+    /// rank order.
+    fn all_to_all(&self, send: &[Vec<f64>], received: &mut Vec<f64>);
+    /// Element-wise sums over the ranks, into `values` on every rank.
+    fn sum(&self, values: &mut [f64]);
+    /// Element-wise maxima over the ranks, into `values` on every rank.
+    fn max(&self, values: &mut [f64]);
+    /// Rank 0 gets every rank's `data`, concatenated in rank order; the others `None`.
+    fn gather(&self, data: &[f64]) -> Option<Vec<f64>>;
+}
+
+/// One process: every collective is the identity.
+#[derive(Copy, Clone, Debug, Default)]
+pub struct Single;
+
+impl Communicator for Single {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn size(&self) -> usize {
+        1
+    }
+    fn all_to_all(&self, send: &[Vec<f64>], received: &mut Vec<f64>) {
+        received.clear();
+        received.extend_from_slice(&send[0]);
+    }
+    fn sum(&self, _: &mut [f64]) {}
+    fn max(&self, _: &mut [f64]) {}
+    fn gather(&self, data: &[f64]) -> Option<Vec<f64>> {
+        Some(data.to_vec())
+    }
+}
+
+/// This rank's share of a distributed run: its slab, the halo's width, the buffers of the
+/// exchange (reused across steps).
+pub struct Domain<'c> {
+    comm: &'c dyn Communicator,
+    slabs: Slabs,
+    /// The domain's extent along the slabs' axis, m (the histogram's range).
+    extent: (f64, f64),
+    /// The halo's width, m: two support radii.
+    width: f64,
+    send: Vec<Vec<f64>>,
+    received: Vec<f64>,
+    keep: Vec<bool>,
+    histogram: Vec<f64>,
+}
+
+impl<'c> Domain<'c> {
+    /// Slabs along the longest axis of the domain box `[min, max]` balanced on `positions`
+    /// (the whole fluid, which every rank holds at the start), with a halo of two
+    /// `support_radius`.
+    pub fn new(
+        comm: &'c dyn Communicator,
+        (min, max): (Vec3, Vec3),
+        support_radius: f64,
+        positions: &[Vec3],
+    ) -> Self {
+        let size = max - min;
+        let axis = (0..3).fold(0, |a, b| if size[b] > size[a] { b } else { a });
+        let extent = (min[axis], max[axis]);
+        let mut histogram = vec![0.0; slabs::BINS];
+        Slabs::histogram(positions, axis, extent.0, extent.1, &mut histogram);
+        // A margin of a millionth: a neighbour at exactly two radii (in rounding) is in.
+        let width = 2.0 * support_radius * (1.0 + 1e-6);
+        Domain {
+            comm,
+            slabs: Slabs::balanced(comm.size(), axis, extent.0, extent.1, &histogram),
+            extent,
+            width,
+            send: vec![Vec::new(); comm.size()],
+            received: Vec::new(),
+            keep: Vec::new(),
+            histogram,
+        }
+    }
+
+    pub fn is_root(&self) -> bool {
+        self.comm.rank() == 0
+    }
+
+    pub fn slabs(&self) -> &Slabs {
+        &self.slabs
+    }
+
+    /// Keeps the particles this rank owns.
+    pub fn restrict(&mut self, particles: &mut Particles) {
+        let slab = self.slab();
+        self.keep.clear();
+        self.keep
+            .extend(particles.position.iter().map(|x| slab.owns(x)));
+        particles.retain(&self.keep);
+    }
+
+    /// New cuts from the ranks' summed histogram of `particles` (this rank's own): the next
+    /// exchange hands each particle to its new owner.
+    pub fn rebalance(&mut self, particles: &Particles) {
+        let (min, max) = self.extent;
+        let axis = self.slabs.axis;
+        Slabs::histogram(&particles.position, axis, min, max, &mut self.histogram);
+        self.comm.sum(&mut self.histogram);
+        self.slabs = Slabs::balanced(self.comm.size(), axis, min, max, &self.histogram);
+    }
+
+    /// The smallest of the ranks' time steps.
+    pub fn time_step(&self, dt: f64) -> f64 {
+        let mut value = [-dt];
+        self.comm.max(&mut value);
+        -value[0]
+    }
+
+    /// The step's statistics over all ranks: counts and the kinetic energy summed, the
+    /// largest speed, acceleration and compression taken.
+    pub fn combine(&self, stats: StepStats) -> StepStats {
+        let mut sums = [
+            stats.removed as f64,
+            stats.non_finite as f64,
+            stats.particles as f64,
+            stats.neighbour_pairs as f64,
+            stats.collisions as f64,
+            stats.kinetic_energy,
+        ];
+        self.comm.sum(&mut sums);
+        let mut maxima = [
+            stats.max_speed,
+            stats.max_acceleration,
+            stats.max_compression,
+        ];
+        self.comm.max(&mut maxima);
+        StepStats {
+            removed: sums[0] as usize,
+            non_finite: sums[1] as usize,
+            particles: sums[2] as usize,
+            neighbour_pairs: sums[3] as usize,
+            collisions: sums[4] as usize,
+            kinetic_energy: sums[5],
+            max_speed: maxima[0],
+            max_acceleration: maxima[1],
+            max_compression: maxima[2],
+            solve: None,
+        }
+    }
+
+    /// Whether every rank is `ok` (a rank that failed to write makes all stop together).
+    pub fn all_ok(&self, ok: bool) -> bool {
+        let mut failed = [f64::from(u8::from(!ok))];
+        self.comm.max(&mut failed);
+        failed[0] == 0.0
+    }
+
+    /// Rank 0 gets the whole fluid and its accelerations, in the order one process would
+    /// hold them (by cell, then id: `search`'s [`NeighbourSearch::cell_order`]); the
+    /// others `None`. `particles` may hold ghosts: each rank sends the particles it owns.
+    /// With `wall_terms` (the solver's, per particle), the loads on the `objects` are summed
+    /// over the gathered particles in that order, as one process sums its wall samples, so
+    /// they are its bits too.
+    pub fn gather(
+        &self,
+        particles: &Particles,
+        accelerations: &[Vec3],
+        (wall_terms, particle_mass, objects): (&[(u32, Vec3)], f64, usize),
+        search: &mut NeighbourSearch,
+    ) -> Result<Option<Gathered>, NeighbourError> {
+        let slab = self.slab();
+        let mut data = Vec::with_capacity(particles.len() * FRAME_RECORD);
+        for (i, acceleration) in accelerations.iter().enumerate() {
+            if !slab.owns(&particles.position[i]) {
+                continue;
+            }
+            push_record(&mut data, particles, i);
+            data.extend_from_slice(acceleration.as_slice());
+            let (object, a) = wall_terms
+                .get(i)
+                .copied()
+                .unwrap_or((u32::MAX, Vec3::zeros()));
+            data.push(if object == u32::MAX {
+                -1.0
+            } else {
+                f64::from(object)
+            });
+            data.extend_from_slice(a.as_slice());
+        }
+        let Some(all) = self.comm.gather(&data) else {
+            return Ok(None);
+        };
+        drop(data);
+        let n = all.len() / FRAME_RECORD;
+        let mut whole = Particles::default();
+        let mut whole_accelerations = Vec::with_capacity(n);
+        for record in all.chunks_exact(FRAME_RECORD) {
+            pull_record(&mut whole, record);
+            whole_accelerations.push(Vec3::new(record[9], record[10], record[11]));
+        }
+        let identity: Vec<u32>;
+        let order = match search.cell_order(&whole.position, &whole.id)? {
+            Some(order) => order,
+            None => {
+                identity = (0..n as u32).collect();
+                &identity
+            }
+        };
+        let mut scratch = crate::particles::PermuteScratch::default();
+        whole.permute(order, &mut scratch);
+        let accelerations = order
+            .iter()
+            .map(|&o| whole_accelerations[o as usize])
+            .collect();
+        let mut loads = Vec::new();
+        if !wall_terms.is_empty() {
+            loads.resize(objects.max(1), Vec3::zeros());
+            for &o in order {
+                let record = &all[o as usize * FRAME_RECORD..][..FRAME_RECORD];
+                if record[12] >= 0.0 {
+                    let a = Vec3::new(record[13], record[14], record[15]);
+                    loads[record[12] as usize] -= a * particle_mass;
+                }
+            }
+        }
+        Ok(Some(Gathered {
+            particles: whole,
+            accelerations,
+            loads,
+        }))
+    }
+}
+
+impl Domain<'_> {
+    /// Rank 0 gets the particles `near` accepts, of all ranks, in one process's relative
+    /// order (by cell, then id); the others `None`. What a gauge sample reads.
+    pub fn gather_near(
+        &self,
+        particles: &Particles,
+        near: impl Fn(&Vec3) -> bool,
+        search: &mut NeighbourSearch,
+    ) -> Result<Option<Particles>, NeighbourError> {
+        let slab = self.slab();
+        let mut data = Vec::new();
+        for (i, x) in particles.position.iter().enumerate() {
+            if slab.owns(x) && near(x) {
+                push_record(&mut data, particles, i);
+            }
+        }
+        let Some(all) = self.comm.gather(&data) else {
+            return Ok(None);
+        };
+        let mut near = Particles::default();
+        for record in all.chunks_exact(RECORD) {
+            pull_record(&mut near, record);
+        }
+        if let Some(order) = search.cell_order(&near.position, &near.id)? {
+            let order = order.to_vec();
+            near.permute(&order, &mut crate::particles::PermuteScratch::default());
+        }
+        Ok(Some(near))
+    }
+}
+
+impl Halo for Domain<'_> {
+    fn exchange(&mut self, particles: &mut Particles) {
+        let me = self.comm.rank();
+        for buffer in &mut self.send {
+            buffer.clear();
+        }
+        self.keep.clear();
+        for i in 0..particles.len() {
+            let x = &particles.position[i];
+            // The owner is in the range (as the receiver of a particle that changed
+            // owner); a particle leaving this rank stays here as a ghost if within reach.
+            let ranks = self.slabs.halo_ranks(x, self.width);
+            self.keep.push(ranks.contains(&me));
+            for rank in ranks {
+                if rank != me {
+                    push_record(&mut self.send[rank], particles, i);
+                }
+            }
+        }
+        particles.retain(&self.keep);
+        self.comm.all_to_all(&self.send, &mut self.received);
+        for record in self.received.chunks_exact(RECORD) {
+            pull_record(particles, record);
+        }
+    }
+
+    fn slab(&self) -> Slab {
+        self.slabs.slab(self.comm.rank())
+    }
+}
+
+fn push_record(data: &mut Vec<f64>, particles: &Particles, i: usize) {
+    data.push(f64::from(particles.id[i].0));
+    data.extend_from_slice(particles.position[i].as_slice());
+    data.extend_from_slice(particles.velocity[i].as_slice());
+    data.push(particles.density[i]);
+    data.push(particles.pressure[i]);
+}
+
+fn pull_record(particles: &mut Particles, record: &[f64]) {
+    particles.id.push(ParticleId(record[0] as u32));
+    particles
+        .position
+        .push(Vec3::new(record[1], record[2], record[3]));
+    particles
+        .velocity
+        .push(Vec3::new(record[4], record[5], record[6]));
+    particles.density.push(record[7]);
+    particles.pressure.push(record[8]);
+}

@@ -1,0 +1,188 @@
+//! The part of the fluid this process advances: all of it ([`Share::Whole`], one process), or
+//! one rank's slab of a distributed run ([`Share::Part`], `crate::distributed`). The run's
+//! loop is the same for both; this is where they differ.
+
+use super::SimulationError;
+use crate::collision::Collider;
+use crate::distributed::{Communicator, Domain};
+use crate::gauges::GaugeRecorder;
+use crate::geometry::Vec3;
+use crate::neighbours::NeighbourSearch;
+use crate::particles::Particles;
+use crate::scene::Scene;
+use crate::solver::{Solver, SolverError, StepStats};
+use crate::walls::WallModel;
+use std::borrow::Cow;
+
+/// What the writing process has of a frame.
+pub(super) struct Frame<'a> {
+    pub particles: Cow<'a, Particles>,
+    pub accelerations: Cow<'a, [Vec3]>,
+    pub loads: Cow<'a, [Vec3]>,
+}
+
+pub(super) enum Share<'c> {
+    Whole,
+    Part {
+        domain: Domain<'c>,
+        /// Rank 0's: puts a gathered frame in one process's order.
+        search: Box<NeighbourSearch>,
+    },
+}
+
+impl<'c> Share<'c> {
+    /// All of the fluid for one process; a slab of it, balanced on `positions` (all of the
+    /// fluid), for a rank of several. Refuses what a distributed run does not do yet.
+    pub fn new(
+        comm: &'c dyn Communicator,
+        scene: &Scene,
+        positions: &[Vec3],
+    ) -> Result<Self, SimulationError> {
+        if comm.size() == 1 {
+            return Ok(Share::Whole);
+        }
+        let (min, max) = (scene.domain.min(), scene.domain.max());
+        let h = scene.physics.support_radius;
+        let search = NeighbourSearch::new(scene.neighbour_search, h, min, max)
+            .map_err(|e| SimulationError::Solver(e.into()))?;
+        Ok(Share::Part {
+            domain: Domain::new(comm, (min, max), h, positions),
+            search: Box::new(search),
+        })
+    }
+
+    pub fn is_root(&self) -> bool {
+        match self {
+            Share::Whole => true,
+            Share::Part { domain, .. } => domain.is_root(),
+        }
+    }
+
+    /// The solver's state from `particles` (all of the fluid), keeping this process's part
+    /// of them, and `restored` accelerations (a resumed run's, in the particles' order) put
+    /// in the order of the particles this process then holds, ghosts included.
+    pub fn initialise(
+        &mut self,
+        solver: &mut Solver,
+        particles: &mut Particles,
+        restored: Option<&mut Vec<Vec3>>,
+        walls: Option<&dyn WallModel>,
+    ) -> Result<StepStats, SolverError> {
+        match self {
+            Share::Whole => solver.initialise_with(particles, walls),
+            Share::Part { domain, .. } => {
+                // By id: every rank read the whole checkpoint. A restored acceleration that
+                // does not fit its particles is left for the caller's check to refuse.
+                let by_id = restored
+                    .as_ref()
+                    .filter(|a| a.len() == particles.len())
+                    .map(|accelerations| {
+                        let size = particles.id.iter().map(|id| id.0 as usize + 1).max();
+                        let mut by_id = vec![Vec3::zeros(); size.unwrap_or(0)];
+                        for (id, a) in particles.id.iter().zip(accelerations.iter()) {
+                            by_id[id.0 as usize] = *a;
+                        }
+                        by_id
+                    });
+                domain.restrict(particles);
+                let stats = solver.initialise_with_halo(particles, walls, domain)?;
+                if let (Some(restored), Some(by_id)) = (restored, by_id) {
+                    restored.clear();
+                    restored.extend(particles.id.iter().map(|id| by_id[id.0 as usize]));
+                }
+                Ok(domain.combine(stats))
+            }
+        }
+    }
+
+    /// The step everywhere: the smallest of the processes'.
+    pub fn time_step(&self, dt: f64) -> f64 {
+        match self {
+            Share::Whole => dt,
+            Share::Part { domain, .. } => domain.time_step(dt),
+        }
+    }
+
+    /// One step; the statistics of all processes.
+    pub fn step(
+        &mut self,
+        solver: &mut Solver,
+        particles: &mut Particles,
+        dt: f64,
+        collider: &dyn Collider,
+    ) -> StepStats {
+        match self {
+            Share::Whole => solver.step(particles, dt, collider),
+            Share::Part { domain, .. } => {
+                let stats = solver.step_with_halo(particles, dt, collider, domain);
+                domain.combine(stats)
+            }
+        }
+    }
+
+    /// The whole fluid at a frame, its accelerations and the loads on the model's
+    /// `objects` (empty without walls in the sums), on the process that writes them
+    /// (`None` on the others). Then, for a rank, new slabs for the next steps.
+    pub fn frame<'a>(
+        &mut self,
+        particles: &'a Particles,
+        solver: &'a Solver,
+        objects: usize,
+    ) -> Result<Option<Frame<'a>>, SimulationError> {
+        match self {
+            Share::Whole => Ok(Some(Frame {
+                particles: Cow::Borrowed(particles),
+                accelerations: Cow::Borrowed(solver.accelerations()),
+                loads: Cow::Borrowed(solver.wall_loads()),
+            })),
+            Share::Part { domain, search } => {
+                let terms = (
+                    solver.wall_terms(),
+                    solver.parameters().particle_mass,
+                    objects,
+                );
+                let whole = domain
+                    .gather(particles, solver.accelerations(), terms, search)
+                    .map_err(|e| SimulationError::Solver(e.into()))?;
+                domain.rebalance(particles);
+                Ok(whole.map(|g| Frame {
+                    particles: Cow::Owned(g.particles),
+                    accelerations: Cow::Owned(g.accelerations),
+                    loads: Cow::Owned(g.loads),
+                }))
+            }
+        }
+    }
+
+    /// Samples the gauges if a sample is due at `time`: from this process's particles, or,
+    /// for a distributed run, from the particles near the gauges gathered on rank 0 (the
+    /// others record a dry sample, which they never write, to keep their clocks in step).
+    pub fn record_gauges(
+        &mut self,
+        gauges: &mut GaugeRecorder,
+        time: f64,
+        particles: &Particles,
+    ) -> Result<(), SimulationError> {
+        match self {
+            Share::Whole => gauges.record(time, particles),
+            Share::Part { domain, search } => {
+                if !gauges.due(time) {
+                    return Ok(());
+                }
+                let near = domain
+                    .gather_near(particles, |x| gauges.near(x), search)
+                    .map_err(|e| SimulationError::Solver(e.into()))?;
+                gauges.record(time, &near.unwrap_or_default());
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether every process is `ok` (so that all stop together when one cannot go on).
+    pub fn all_ok(&self, ok: bool) -> bool {
+        match self {
+            Share::Whole => ok,
+            Share::Part { domain, .. } => domain.all_ok(ok),
+        }
+    }
+}
