@@ -52,7 +52,7 @@ fn simulate(sb: &Sandbox, ranks: usize, out: &str, extra: &[&str]) -> Command {
         c
     };
     command
-        .args(["dam.toml", "-q", "-o", out, "--grid", "tank.grid"])
+        .args(["dam.toml", "-o", out, "--grid", "tank.grid"])
         .args(extra)
         // Root in a container: Open MPI refuses to start without these.
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
@@ -62,7 +62,9 @@ fn simulate(sb: &Sandbox, ranks: usize, out: &str, extra: &[&str]) -> Command {
 }
 
 fn run_ok(sb: &Sandbox, ranks: usize, out: &str, extra: &[&str]) {
-    common::run_command(simulate(sb, ranks, out, extra), None).ok();
+    let mut command = simulate(sb, ranks, out, extra);
+    command.arg("-q");
+    common::run_command(command, None).ok();
 }
 
 fn files(dir: &Path) -> Vec<String> {
@@ -114,6 +116,21 @@ fn two_and_three_ranks_write_the_bytes_of_one_process() {
     let sb = Sandbox::new();
     scene(&sb, "[collision]\nmethod = \"distance\"\n");
     assert_ranks_agree(&sb, &[]);
+    // The summary line (rank 0's alone) says what the ranks exchanged.
+    let run = common::run_command(simulate(&sb, 2, "loud", &[]), None);
+    run.ok();
+    let stderr = run.stderr();
+    let summaries: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("simulate: "))
+        .collect();
+    assert_eq!(summaries.len(), 1, "{stderr}");
+    assert!(
+        summaries[0].contains("4000 particles")
+            && summaries[0].contains("2 ranks (slabs along x): halo"),
+        "{}",
+        summaries[0]
+    );
 }
 
 #[test]

@@ -94,6 +94,45 @@ impl Communicator for Single {
     }
 }
 
+/// What a distributed run's ranks exchanged, summed over the ranks (the times: the largest
+/// rank's), for the summary line and the cost model (docs/scaling.md).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct ExchangeTotals {
+    pub ranks: usize,
+    /// The slabs' axis (0 x, 1 y, 2 z).
+    pub axis: usize,
+    /// Exchanges (one a step, and one at the start).
+    pub exchanges: u64,
+    /// Halo copies received, summed over exchanges and ranks.
+    pub ghosts: u64,
+    /// Particles handed to another rank, summed likewise.
+    pub migrated: u64,
+    /// Particles owned, summed over exchanges and ranks (the ghosts' denominator).
+    pub owned: u64,
+    /// Bytes sent between ranks in the exchanges.
+    pub bytes: u64,
+    /// Seconds in the communicator's calls of the steps (transfer and waiting for the other
+    /// ranks), the largest rank's.
+    pub communication_seconds: f64,
+}
+
+impl ExchangeTotals {
+    /// The summary line's clause.
+    pub fn clause(&self, wall_seconds: f64) -> String {
+        let per = |v: u64| v as f64 / self.exchanges.max(1) as f64;
+        format!(
+            ", {} ranks (slabs along {}): halo {:.1} % of the particles, {:.2} MB and {:.0} \
+             particles changing rank a step, {:.1} % of the wall in MPI calls",
+            self.ranks,
+            ["x", "y", "z"][self.axis],
+            100.0 * self.ghosts as f64 / self.owned.max(1) as f64,
+            per(self.bytes) / 1e6,
+            per(self.migrated),
+            100.0 * self.communication_seconds / wall_seconds.max(1e-9)
+        )
+    }
+}
+
 /// This rank's share of a distributed run: its slab, the halo's width, the buffers of the
 /// exchange (reused across steps).
 pub struct Domain<'c> {
@@ -107,6 +146,8 @@ pub struct Domain<'c> {
     received: Vec<f64>,
     keep: Vec<bool>,
     histogram: Vec<f64>,
+    /// This rank's share of [`ExchangeTotals`] (counts) and its time in the communicator.
+    totals: ExchangeTotals,
 }
 
 impl<'c> Domain<'c> {
@@ -135,7 +176,42 @@ impl<'c> Domain<'c> {
             received: Vec::new(),
             keep: Vec::new(),
             histogram,
+            totals: ExchangeTotals {
+                ranks: comm.size(),
+                axis,
+                ..ExchangeTotals::default()
+            },
         }
+    }
+
+    /// The exchanges so far, over all ranks (a collective: every rank calls it).
+    pub fn totals(&self) -> ExchangeTotals {
+        let t = self.totals;
+        let mut sums = [
+            t.ghosts as f64,
+            t.migrated as f64,
+            t.owned as f64,
+            t.bytes as f64,
+        ];
+        self.comm.sum(&mut sums);
+        let mut seconds = [t.communication_seconds];
+        self.comm.max(&mut seconds);
+        ExchangeTotals {
+            ghosts: sums[0] as u64,
+            migrated: sums[1] as u64,
+            owned: sums[2] as u64,
+            bytes: sums[3] as u64,
+            communication_seconds: seconds[0],
+            ..t
+        }
+    }
+
+    /// Runs a communicator call, its time counted.
+    fn timed<T>(&mut self, call: impl FnOnce(&dyn Communicator) -> T) -> T {
+        let start = std::time::Instant::now();
+        let result = call(self.comm);
+        self.totals.communication_seconds += start.elapsed().as_secs_f64();
+        result
     }
 
     pub fn is_root(&self) -> bool {
@@ -166,15 +242,15 @@ impl<'c> Domain<'c> {
     }
 
     /// The smallest of the ranks' time steps.
-    pub fn time_step(&self, dt: f64) -> f64 {
+    pub fn time_step(&mut self, dt: f64) -> f64 {
         let mut value = [-dt];
-        self.comm.max(&mut value);
+        self.timed(|comm| comm.max(&mut value));
         -value[0]
     }
 
     /// The step's statistics over all ranks: counts and the kinetic energy summed, the
     /// largest speed, acceleration and compression taken.
-    pub fn combine(&self, stats: StepStats) -> StepStats {
+    pub fn combine(&mut self, stats: StepStats) -> StepStats {
         let mut sums = [
             stats.removed as f64,
             stats.non_finite as f64,
@@ -183,13 +259,15 @@ impl<'c> Domain<'c> {
             stats.collisions as f64,
             stats.kinetic_energy,
         ];
-        self.comm.sum(&mut sums);
         let mut maxima = [
             stats.max_speed,
             stats.max_acceleration,
             stats.max_compression,
         ];
-        self.comm.max(&mut maxima);
+        self.timed(|comm| {
+            comm.sum(&mut sums);
+            comm.max(&mut maxima);
+        });
         StepStats {
             removed: sums[0] as usize,
             non_finite: sums[1] as usize,
@@ -338,10 +416,26 @@ impl Halo for Domain<'_> {
             }
         }
         particles.retain(&self.keep);
-        self.comm.all_to_all(&self.send, &mut self.received);
+        let sent: usize = self.send.iter().map(Vec::len).sum();
+        let (send, mut received) = (
+            std::mem::take(&mut self.send),
+            std::mem::take(&mut self.received),
+        );
+        self.timed(|comm| comm.all_to_all(&send, &mut received));
+        (self.send, self.received) = (send, received);
+        let slab = self.slab();
+        let owned = particles.len();
         for record in self.received.chunks_exact(RECORD) {
             pull_record(particles, record);
         }
+        let arrived = &particles.position[owned..];
+        let migrated = arrived.iter().filter(|x| slab.owns(x)).count();
+        let t = &mut self.totals;
+        t.exchanges += 1;
+        t.bytes += 8 * sent as u64;
+        t.migrated += migrated as u64;
+        t.ghosts += (arrived.len() - migrated) as u64;
+        t.owned += (owned + migrated) as u64;
     }
 
     fn slab(&self) -> Slab {

@@ -79,6 +79,8 @@ pub struct RunSummary {
     pub solves: Option<SolveTotals>,
     /// The process's peak resident memory, bytes (`None` where the system does not say).
     pub peak_memory: Option<u64>,
+    /// What a distributed run's ranks exchanged (`None` for one process).
+    pub exchanges: Option<crate::distributed::ExchangeTotals>,
 }
 
 /// DFSPH's solves summed over steps.
@@ -141,21 +143,25 @@ impl RunSummary {
             self.removed,
             self.mean_neighbours,
             100.0 * self.max_compression
-        ) + &self.solves.map_or_else(String::new, |s| {
-            let (density, divergence) = s.mean_iterations();
-            format!(
+        ) + &self
+            .exchanges
+            .map_or_else(String::new, |e| e.clause(seconds))
+            + &self.solves.map_or_else(String::new, |s| {
+                let (density, divergence) = s.mean_iterations();
+                format!(
                 ", DFSPH {density:.2} + {divergence:.2} iterations per step (constant-density + \
                  divergence-free), density error reached {:.4} % mean, {:.4} % worst step",
                 100.0 * s.mean_density_error(),
                 100.0 * s.density_error_max
             )
-        }) + &self.peak_memory.map_or_else(String::new, |bytes| {
-            format!(
-                ", peak memory {} ({} B/particle)",
-                crate::memory::format_bytes(bytes),
-                bytes / self.particles_initial.max(1) as u64
-            )
-        })
+            })
+            + &self.peak_memory.map_or_else(String::new, |bytes| {
+                format!(
+                    ", peak memory {} ({} B/particle)",
+                    crate::memory::format_bytes(bytes),
+                    bytes / self.particles_initial.max(1) as u64
+                )
+            })
     }
 }
 
@@ -513,6 +519,7 @@ pub fn run_on(
         max_compression,
         solves: (solves.steps > 0).then_some(solves),
         peak_memory: crate::memory::peak_resident_memory(),
+        exchanges: share.exchange_totals(),
     };
     progress.finish(summary.line());
     Ok(summary)

@@ -4,7 +4,7 @@
 
 use super::SimulationError;
 use crate::collision::Collider;
-use crate::distributed::{Communicator, Domain};
+use crate::distributed::{Communicator, Domain, ExchangeTotals};
 use crate::gauges::GaugeRecorder;
 use crate::geometry::Vec3;
 use crate::neighbours::NeighbourSearch;
@@ -24,7 +24,7 @@ pub(super) struct Frame<'a> {
 pub(super) enum Share<'c> {
     Whole,
     Part {
-        domain: Domain<'c>,
+        domain: Box<Domain<'c>>,
         /// Rank 0's: puts a gathered frame in one process's order.
         search: Box<NeighbourSearch>,
     },
@@ -46,7 +46,7 @@ impl<'c> Share<'c> {
         let search = NeighbourSearch::new(scene.neighbour_search, h, min, max)
             .map_err(|e| SimulationError::Solver(e.into()))?;
         Ok(Share::Part {
-            domain: Domain::new(comm, (min, max), h, positions),
+            domain: Box::new(Domain::new(comm, (min, max), h, positions)),
             search: Box::new(search),
         })
     }
@@ -85,7 +85,7 @@ impl<'c> Share<'c> {
                         by_id
                     });
                 domain.restrict(particles);
-                let stats = solver.initialise_with_halo(particles, walls, domain)?;
+                let stats = solver.initialise_with_halo(particles, walls, domain.as_mut())?;
                 if let (Some(restored), Some(by_id)) = (restored, by_id) {
                     restored.clear();
                     restored.extend(particles.id.iter().map(|id| by_id[id.0 as usize]));
@@ -96,7 +96,7 @@ impl<'c> Share<'c> {
     }
 
     /// The step everywhere: the smallest of the processes'.
-    pub fn time_step(&self, dt: f64) -> f64 {
+    pub fn time_step(&mut self, dt: f64) -> f64 {
         match self {
             Share::Whole => dt,
             Share::Part { domain, .. } => domain.time_step(dt),
@@ -114,7 +114,7 @@ impl<'c> Share<'c> {
         match self {
             Share::Whole => solver.step(particles, dt, collider),
             Share::Part { domain, .. } => {
-                let stats = solver.step_with_halo(particles, dt, collider, domain);
+                let stats = solver.step_with_halo(particles, dt, collider, domain.as_mut());
                 domain.combine(stats)
             }
         }
@@ -176,6 +176,14 @@ impl<'c> Share<'c> {
             }
         }
         Ok(())
+    }
+
+    /// What the ranks exchanged (`None` for one process). A collective.
+    pub fn exchange_totals(&self) -> Option<ExchangeTotals> {
+        match self {
+            Share::Whole => None,
+            Share::Part { domain, .. } => Some(domain.totals()),
+        }
     }
 
     /// Whether every process is `ok` (so that all stop together when one cannot go on).
