@@ -164,7 +164,7 @@ impl<'c> Domain<'c> {
         let axis = (0..3).fold(0, |a, b| if size[b] > size[a] { b } else { a });
         let extent = (min[axis], max[axis]);
         let mut histogram = vec![0.0; slabs::BINS];
-        Slabs::histogram(positions, axis, extent.0, extent.1, &mut histogram);
+        Slabs::histogram(positions, (axis, extent.0, extent.1), 1.0, &mut histogram);
         // A margin of a millionth: a neighbour at exactly two radii (in rounding) is in.
         let width = 2.0 * support_radius * (1.0 + 1e-6);
         Domain {
@@ -231,12 +231,19 @@ impl<'c> Domain<'c> {
         particles.retain(&self.keep);
     }
 
-    /// New cuts from the ranks' summed histogram of `particles` (this rank's own): the next
-    /// exchange hands each particle to its new owner.
+    /// New cuts from the ranks' summed histogram of the particles they own (a rank may hold
+    /// ghosts too): the next exchange hands each particle to its new owner. The cuts change
+    /// who computes a particle, never its bits. Measured, cutting by each rank's measured
+    /// computing time per particle instead (every 8 steps) did not beat cutting by count on
+    /// the 1 M-particle dam break at 2 ranks (whole process 1.53× against 1.50×, 4 and 3
+    /// paired runs whose spread is ±0.15×), so the cuts stay by count.
     pub fn rebalance(&mut self, particles: &Particles) {
         let (min, max) = self.extent;
         let axis = self.slabs.axis;
-        Slabs::histogram(&particles.position, axis, min, max, &mut self.histogram);
+        let slab = self.slab();
+        let owned = particles.position.iter().filter(|x| slab.owns(x));
+        self.histogram.fill(0.0);
+        Slabs::histogram(owned, (axis, min, max), 1.0, &mut self.histogram);
         self.comm.sum(&mut self.histogram);
         self.slabs = Slabs::balanced(self.comm.size(), axis, min, max, &self.histogram);
     }
@@ -280,6 +287,13 @@ impl<'c> Domain<'c> {
             max_compression: maxima[2],
             solve: None,
         }
+    }
+
+    /// `count` summed over the ranks.
+    pub fn sum_count(&self, count: usize) -> usize {
+        let mut value = [count as f64];
+        self.comm.sum(&mut value);
+        value[0] as usize
     }
 
     /// Whether every rank is `ok` (a rank that failed to write makes all stop together).

@@ -6,7 +6,8 @@
 //! `−∞` and the last `+∞`. A particle is a ghost of rank `r` when it lies within `width` of
 //! `r`'s slab (outside it): the solver's halo needs two support radii (see `solver::Halo`).
 //! The cuts are placed on the particles' histogram along the axis, [`BINS`] bins over the
-//! domain, so that every rank computes the same cuts from the same summed histogram.
+//! domain, so that every rank computes the same cuts from the same summed histogram (a
+//! particle counts `weight`: one today, see `Domain::rebalance`).
 //!
 //! What it does not do: recursive bisection (a slab of a city-scale domain is long and its
 //! halo large: the cost model of the issue measures whether boxes would pay), or cut finer
@@ -78,14 +79,19 @@ impl Slabs {
         Slabs { axis, bounds }
     }
 
-    /// The histogram [`balanced`](Self::balanced) takes, of `positions` along `axis`.
-    pub fn histogram(positions: &[Vec3], axis: usize, min: f64, max: f64, counts: &mut [f64]) {
-        counts.fill(0.0);
+    /// The histogram [`balanced`](Self::balanced) takes, of `positions` along `axis`, each
+    /// counting `weight`, added to `counts`.
+    pub fn histogram<'a>(
+        positions: impl IntoIterator<Item = &'a Vec3>,
+        (axis, min, max): (usize, f64, f64),
+        weight: f64,
+        counts: &mut [f64],
+    ) {
         let scale = counts.len() as f64 / (max - min);
         let last = counts.len() - 1;
         for x in positions {
             let bin = ((x[axis] - min) * scale).floor();
-            counts[(bin.max(0.0) as usize).min(last)] += 1.0;
+            counts[(bin.max(0.0) as usize).min(last)] += weight;
         }
     }
 
@@ -169,13 +175,8 @@ mod tests {
         // A slab thinner than the width: both neighbours and the one beyond.
         assert_eq!(slabs.halo_ranks(&at(1.2), 2.0), 0..=3);
         let mut counts = vec![0.0; 4];
-        Slabs::histogram(
-            &[at(-1.0), at(0.1), at(0.9), at(5.0)],
-            0,
-            0.0,
-            1.0,
-            &mut counts,
-        );
+        let positions = [at(-1.0), at(0.1), at(0.9), at(5.0)];
+        Slabs::histogram(&positions, (0, 0.0, 1.0), 1.0, &mut counts);
         assert_eq!(counts, vec![2.0, 0.0, 0.0, 2.0]);
     }
 }

@@ -330,19 +330,6 @@ pub fn run_on(
                 spacing: scene.particle_spacing,
             });
         }
-        if let Some(obstacle) = &obstacle {
-            let inside = setup::count_inside(obstacle, &positions)?;
-            if inside > 0 {
-                return Err(SimulationError::FluidInsideModel {
-                    inside,
-                    total: positions.len(),
-                    side: match obstacle.side {
-                        crate::collision::FluidSide::Inside => "inside",
-                        crate::collision::FluidSide::Outside => "outside",
-                    },
-                });
-            }
-        }
         let densities = setup::initial_densities(scene, &positions);
         let mut particles = Particles::at_rest(positions, scene.physics.rest_density);
         particles.density = densities;
@@ -356,6 +343,23 @@ pub fn run_on(
     };
     let particles_initial = particles.len();
     let mut share = Share::new(comm, scene, &particles.position)?;
+    if let (Some(obstacle), false) = (&obstacle, options.resume) {
+        // Each process checks its own part (the ray casts are a fair share of the start).
+        let inside = share.sum(setup::count_inside(
+            obstacle,
+            &share.own(&particles.position),
+        )?);
+        if inside > 0 {
+            return Err(SimulationError::FluidInsideModel {
+                inside,
+                total: particles.len(),
+                side: match obstacle.side {
+                    crate::collision::FluidSide::Inside => "inside",
+                    crate::collision::FluidSide::Outside => "outside",
+                },
+            });
+        }
+    }
     // Before the writer touches the output directory: the last check that can refuse the run
     // (the cell-index keys' bit budget for this many particles in this domain).
     let restored_accelerations = restored

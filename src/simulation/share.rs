@@ -51,6 +51,25 @@ impl<'c> Share<'c> {
         })
     }
 
+    /// The positions of `positions` this process owns.
+    pub fn own<'a>(&self, positions: &'a [Vec3]) -> Cow<'a, [Vec3]> {
+        match self {
+            Share::Whole => Cow::Borrowed(positions),
+            Share::Part { domain, .. } => {
+                let slab = crate::solver::Halo::slab(domain.as_ref());
+                Cow::Owned(positions.iter().filter(|x| slab.owns(x)).copied().collect())
+            }
+        }
+    }
+
+    /// `count` summed over the processes.
+    pub fn sum(&self, count: usize) -> usize {
+        match self {
+            Share::Whole => count,
+            Share::Part { domain, .. } => domain.sum_count(count),
+        }
+    }
+
     pub fn is_root(&self) -> bool {
         match self {
             Share::Whole => true,
@@ -186,7 +205,8 @@ impl<'c> Share<'c> {
         }
     }
 
-    /// Whether every process is `ok` (so that all stop together when one cannot go on).
+    /// Whether every process is `ok` (so that all stop together when one cannot go on), at
+    /// the end of a frame.
     pub fn all_ok(&self, ok: bool) -> bool {
         match self {
             Share::Whole => ok,
