@@ -14,7 +14,7 @@
 //! byte-identical to a single process's, whatever the rank count (tests/distributed.rs).
 //!
 //! The continuity density drifts with the neighbours' mid-step velocities before the drift:
-//! the solver keeps the ghosts of a force pass until then (`solver::Halo`), their last kick
+//! the solver keeps the ghosts of a force pass until then ([`Halo`]), their last kick
 //! exact within one support radius of the rank's particles (their own neighbours are in the
 //! halo, and their densities are state, sent with them).
 //!
@@ -39,7 +39,18 @@ pub use slabs::{Slab, Slabs};
 use crate::geometry::Vec3;
 use crate::neighbours::{NeighbourError, NeighbourSearch};
 use crate::particles::{ParticleId, Particles};
-use crate::solver::{Halo, StepStats};
+
+/// What a process that holds part of the fluid does within a step (a rank of a distributed
+/// run): the solver calls it between the drift and the neighbour search, and keeps only the
+/// particles it owns afterwards.
+pub trait Halo {
+    /// After the drift: hands over the particles this process no longer owns, and appends
+    /// those it now owns and copies of the other processes' particles within two support
+    /// radii of its own ("ghosts": their densities, summed here, are then exact within one).
+    fn exchange(&mut self, particles: &mut Particles);
+    /// The positions this process owns.
+    fn slab(&self) -> Slab;
+}
 
 /// f64 values a particle travels as between ranks: id, position, velocity, density, pressure.
 pub const RECORD: usize = 9;
@@ -255,38 +266,13 @@ impl<'c> Domain<'c> {
         -value[0]
     }
 
-    /// The step's statistics over all ranks: counts and the kinetic energy summed, the
-    /// largest speed, acceleration and compression taken.
-    pub fn combine(&mut self, stats: StepStats) -> StepStats {
-        let mut sums = [
-            stats.removed as f64,
-            stats.non_finite as f64,
-            stats.particles as f64,
-            stats.neighbour_pairs as f64,
-            stats.collisions as f64,
-            stats.kinetic_energy,
-        ];
-        let mut maxima = [
-            stats.max_speed,
-            stats.max_acceleration,
-            stats.max_compression,
-        ];
+    /// Element-wise sums of `sums` and maxima of `maxima` over the ranks, in place (a
+    /// step's statistics), the time counted.
+    pub fn reduce(&mut self, sums: &mut [f64], maxima: &mut [f64]) {
         self.timed(|comm| {
-            comm.sum(&mut sums);
-            comm.max(&mut maxima);
+            comm.sum(sums);
+            comm.max(maxima);
         });
-        StepStats {
-            removed: sums[0] as usize,
-            non_finite: sums[1] as usize,
-            particles: sums[2] as usize,
-            neighbour_pairs: sums[3] as usize,
-            collisions: sums[4] as usize,
-            kinetic_energy: sums[5],
-            max_speed: maxima[0],
-            max_acceleration: maxima[1],
-            max_compression: maxima[2],
-            solve: None,
-        }
     }
 
     /// `count` summed over the ranks.

@@ -4,7 +4,7 @@
 //!
 //! Rank `r` owns the positions with `bounds[r] ≤ x[axis] < bounds[r + 1]`, the first bound
 //! `−∞` and the last `+∞`. A particle is a ghost of rank `r` when it lies within `width` of
-//! `r`'s slab (outside it): the solver's halo needs two support radii (see `solver::Halo`).
+//! `r`'s slab (outside it): the solver's halo needs two support radii (see `Halo`).
 //! The cuts are placed on the particles' histogram along the axis, [`BINS`] bins over the
 //! domain, so that every rank computes the same cuts from the same summed histogram (a
 //! particle counts `weight`: one today, see `Domain::rebalance`).

@@ -56,7 +56,7 @@ impl<'c> Share<'c> {
         match self {
             Share::Whole => Cow::Borrowed(positions),
             Share::Part { domain, .. } => {
-                let slab = crate::solver::Halo::slab(domain.as_ref());
+                let slab = crate::distributed::Halo::slab(domain.as_ref());
                 Cow::Owned(positions.iter().filter(|x| slab.owns(x)).copied().collect())
             }
         }
@@ -109,7 +109,7 @@ impl<'c> Share<'c> {
                     restored.clear();
                     restored.extend(particles.id.iter().map(|id| by_id[id.0 as usize]));
                 }
-                Ok(domain.combine(stats))
+                Ok(combine(domain, stats))
             }
         }
     }
@@ -134,7 +134,7 @@ impl<'c> Share<'c> {
             Share::Whole => solver.step(particles, dt, collider),
             Share::Part { domain, .. } => {
                 let stats = solver.step_with_halo(particles, dt, collider, domain.as_mut());
-                domain.combine(stats)
+                combine(domain, stats)
             }
         }
     }
@@ -212,5 +212,36 @@ impl<'c> Share<'c> {
             Share::Whole => ok,
             Share::Part { domain, .. } => domain.all_ok(ok),
         }
+    }
+}
+
+/// The step's statistics over all ranks: counts and the kinetic energy summed, the largest
+/// speed, acceleration and compression taken.
+fn combine(domain: &mut Domain, stats: StepStats) -> StepStats {
+    let mut sums = [
+        stats.removed as f64,
+        stats.non_finite as f64,
+        stats.particles as f64,
+        stats.neighbour_pairs as f64,
+        stats.collisions as f64,
+        stats.kinetic_energy,
+    ];
+    let mut maxima = [
+        stats.max_speed,
+        stats.max_acceleration,
+        stats.max_compression,
+    ];
+    domain.reduce(&mut sums, &mut maxima);
+    StepStats {
+        removed: sums[0] as usize,
+        non_finite: sums[1] as usize,
+        particles: sums[2] as usize,
+        neighbour_pairs: sums[3] as usize,
+        collisions: sums[4] as usize,
+        kinetic_energy: sums[5],
+        max_speed: maxima[0],
+        max_acceleration: maxima[1],
+        max_compression: maxima[2],
+        solve: None,
     }
 }

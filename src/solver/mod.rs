@@ -47,7 +47,7 @@ pub use parameters::{
 
 use crate::cli::{Classify, ExitKind};
 use crate::collision::Collider;
-use crate::distributed::Slab;
+use crate::distributed::Halo;
 use crate::geometry::Vec3;
 use crate::kernels::Kernels;
 pub use crate::neighbours::NeighbourMethod;
@@ -115,18 +115,6 @@ impl StepStats {
             self.neighbour_pairs as f64 / self.particles as f64
         }
     }
-}
-
-/// What a process that holds part of the fluid does within a step (`crate::distributed`):
-/// the solver calls it between the drift and the neighbour search, and keeps only the
-/// particles it owns afterwards.
-pub trait Halo {
-    /// After the drift: hands over the particles this process no longer owns, and appends
-    /// those it now owns and copies of the other processes' particles within two support
-    /// radii of its own ("ghosts": their densities, summed here, are then exact within one).
-    fn exchange(&mut self, particles: &mut Particles);
-    /// The positions this process owns.
-    fn slab(&self) -> Slab;
 }
 
 /// The SPH solver with its reused buffers.
