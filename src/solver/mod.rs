@@ -13,6 +13,11 @@
 //!
 //! [`Solver::next_dt`] picks the next step from the state (`timestep.rs`).
 //!
+//! On a rank of a distributed run ([`Solver::step_with_halo`], `crate::distributed`), the
+//! [`Halo`]'s exchange runs between 3 and 4, and the other ranks' copies (ghosts) are dropped
+//! after 5 (summation density) or, with the continuity density, after the next step's density
+//! drift, which needs their mid-step velocities.
+//!
 //! Determinism: every pass is an indexed parallel map whose per-particle sums run over the
 //! neighbours in ascending index; the reductions are maxima (exact in any order) or fixed-chunk
 //! sums added in chunk order. The state after any number of steps is byte-identical whatever
@@ -274,8 +279,8 @@ impl Solver {
 
     /// [`initialise_with`](Self::initialise_with) on the part of the fluid `halo` gives this
     /// process (`particles` is all of it or any part: the exchange sorts it out). WCSPH with
-    /// the summation density only (the continuity density and DFSPH need exchanges within
-    /// the step, which [`Halo`] does not make).
+    /// the cell-index search only: DFSPH's solves need exchanges within the step, which
+    /// [`Halo`] does not make, and only the cell index orders a cell's particles by id.
     pub fn initialise_with_halo(
         &mut self,
         particles: &mut Particles,
