@@ -25,14 +25,15 @@ pub(super) enum Share<'c> {
     Whole,
     Part {
         domain: Box<Domain<'c>>,
-        /// Rank 0's: puts a gathered frame in one process's order.
+        /// Puts what rank 0 gathers (a frame, a gauge sample) in one process's order.
         search: Box<NeighbourSearch>,
     },
 }
 
 impl<'c> Share<'c> {
     /// All of the fluid for one process; a slab of it, balanced on `positions` (all of the
-    /// fluid), for a rank of several. Refuses what a distributed run does not do yet.
+    /// fluid), for a rank of several (what a rank cannot run, the solver refuses:
+    /// `Solver::initialise_with_halo`).
     pub fn new(
         comm: &'c dyn Communicator,
         scene: &Scene,
