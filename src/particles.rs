@@ -49,15 +49,11 @@ impl Particles {
 
     /// Keeps only the particles for which `keep` is true, preserving order.
     pub fn retain(&mut self, keep: &[bool]) {
-        fn filter<T: Copy>(values: &mut Vec<T>, keep: &[bool]) {
-            let mut k = keep.iter();
-            values.retain(|_| *k.next().unwrap_or(&true));
-        }
-        filter(&mut self.id, keep);
-        filter(&mut self.position, keep);
-        filter(&mut self.velocity, keep);
-        filter(&mut self.density, keep);
-        filter(&mut self.pressure, keep);
+        retain_marked(&mut self.id, keep);
+        retain_marked(&mut self.position, keep);
+        retain_marked(&mut self.velocity, keep);
+        retain_marked(&mut self.density, keep);
+        retain_marked(&mut self.pressure, keep);
     }
 
     /// Reorders every array so that new index `i` holds old index `order[i]`; `scratch` buffers
@@ -78,6 +74,13 @@ impl Particles {
 }
 
 /// Reused buffers for [`Particles::permute`].
+/// Keeps the values whose `keep` is true, in order (a per-particle array beside
+/// [`Particles::retain`]; values past the end of `keep` are kept).
+pub(crate) fn retain_marked<T>(values: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    values.retain(|_| *k.next().unwrap_or(&true));
+}
+
 #[derive(Default, Debug)]
 pub struct PermuteScratch {
     ids: Vec<ParticleId>,

@@ -352,8 +352,7 @@ impl Dfsph {
     fn retain(&mut self, keep: &[bool]) {
         for values in [&mut self.kappa, &mut self.kappa_divergence] {
             if values.len() == keep.len() {
-                let mut k = keep.iter();
-                values.retain(|_| *k.next().unwrap_or(&true));
+                crate::particles::retain_marked(values, keep);
             }
         }
     }

@@ -36,6 +36,7 @@
 //! calling [`Solver::initialise`] again.
 
 mod bender2015;
+mod halo;
 mod muller2003;
 mod parameters;
 mod timestep;
@@ -52,7 +53,7 @@ pub use parameters::{
 
 use crate::cli::{Classify, ExitKind};
 use crate::collision::Collider;
-use crate::distributed::Halo;
+use crate::distributed::{Halo, Slab};
 use crate::geometry::Vec3;
 use crate::kernels::Kernels;
 pub use crate::neighbours::NeighbourMethod;
@@ -277,51 +278,6 @@ impl Solver {
         Ok(self.last)
     }
 
-    /// [`initialise_with`](Self::initialise_with) on the part of the fluid `halo` gives this
-    /// process (`particles` is all of it or any part: the exchange sorts it out). WCSPH with
-    /// the cell-index search only: DFSPH's solves need exchanges within the step, which
-    /// [`Halo`] does not make, and only the cell index orders a cell's particles by id.
-    pub fn initialise_with_halo(
-        &mut self,
-        particles: &mut Particles,
-        walls: Option<&dyn WallModel>,
-        halo: &mut dyn Halo,
-    ) -> Result<StepStats, SolverError> {
-        self.check_halo()?;
-        let (removed, non_finite) = self.remove_outside(particles);
-        halo.exchange(particles);
-        self.search.reserve(particles.len())?;
-        self.update_forces(particles, walls, Some(halo))?;
-        self.measure(particles);
-        self.last.removed = removed;
-        self.last.non_finite = non_finite;
-        Ok(self.last)
-    }
-
-    /// Refuses what [`Halo`] cannot distribute.
-    fn check_halo(&self) -> Result<(), SolverError> {
-        let refuse = |field: &str, expected: &str| {
-            Err(SolverError::Parameter {
-                field: field.into(),
-                expected: expected.into(),
-            })
-        };
-        if self.dfsph.is_some() {
-            return refuse(
-                "solver.kind",
-                "\"wcsph\" in a distributed run (DFSPH is not distributed yet)",
-            );
-        }
-        if self.search.method() != NeighbourMethod::CellIndex {
-            return refuse(
-                "neighbour_search.method",
-                "\"cell-index\" in a distributed run (its order is what makes the ranks' sums \
-                 those of one process)",
-            );
-        }
-        Ok(())
-    }
-
     /// The force of the fluid on each object of the model at the last step, N (empty without a
     /// wall model in the sums).
     pub fn wall_loads(&self) -> &[Vec3] {
@@ -386,25 +342,12 @@ impl Solver {
         self.step_in(particles, dt, collider, None)
     }
 
-    /// [`step`](Self::step) on this process's part of the fluid, after
-    /// [`initialise_with_halo`](Self::initialise_with_halo): the statistics are of the
-    /// particles it owns (the caller combines the processes').
-    pub fn step_with_halo(
-        &mut self,
-        particles: &mut Particles,
-        dt: f64,
-        collider: &dyn Collider,
-        halo: &mut dyn Halo,
-    ) -> StepStats {
-        self.step_in(particles, dt, collider, Some(halo))
-    }
-
     fn step_in(
         &mut self,
         particles: &mut Particles,
         dt: f64,
         collider: &dyn Collider,
-        mut halo: Option<&mut dyn Halo>,
+        halo: Option<&mut dyn Halo>,
     ) -> StepStats {
         let walls = collider.walls();
         if self.acceleration.len() != particles.len() {
@@ -431,10 +374,11 @@ impl Solver {
             self.drop_ghosts(particles);
         }
         let (collision, (removed, non_finite)) = self.drift(particles, dt, collider);
-        if let Some(halo) = halo.as_deref_mut() {
+        let slab = halo.map(|halo| {
             halo.exchange(particles);
-        }
-        if let Err(error) = self.update_forces(particles, walls, halo) {
+            halo.slab()
+        });
+        if let Err(error) = self.update_forces(particles, walls, slab) {
             panic!(
                 "{}: call Solver::initialise after adding particles",
                 crate::cli::chain(&error)
@@ -528,23 +472,17 @@ impl Solver {
     /// Neighbours, density (summation) or pressure from the density (continuity), the walls'
     /// samples and terms, and the force pass.
     ///
-    /// With a `halo`, `particles` holds this process's particles and its ghosts: after the
-    /// pass only the particles it owns are kept (in their order, with their accelerations),
-    /// and the loads count only theirs.
+    /// With the `slab` of a [`Halo`], `particles` holds this process's particles and its
+    /// ghosts: see [`finish_halo_pass`](Self::finish_halo_pass) for what is kept after.
     fn update_forces(
         &mut self,
         particles: &mut Particles,
         walls: Option<&dyn WallModel>,
-        halo: Option<&mut dyn Halo>,
+        slab: Option<Slab>,
     ) -> Result<(), SolverError> {
         self.neighbours(particles, |_| {})?;
-        if let Some(halo) = &halo {
-            let slab = halo.slab();
-            particles
-                .position
-                .par_iter()
-                .map(|x| slab.owns(x))
-                .collect_into_vec(&mut self.owned);
+        if let Some(slab) = slab {
+            self.mark_owned(particles, slab);
         }
         let continuity = self.params.density_model == DensityModel::Continuity;
         if continuity {
@@ -608,59 +546,13 @@ impl Solver {
                     &mut self.loads,
                     walls.object_count(),
                 );
-                if halo.is_some() {
-                    // This process's loads count its ghosts: rank 0 sums the terms instead.
-                    crate::walls::terms_per_particle(
-                        &self.walls,
-                        particles.len(),
-                        &mut self.wall_terms,
-                    );
-                }
             }
             None => self.loads.clear(),
         }
-        if halo.is_some() {
-            let lists = self.search.lists();
-            self.last.neighbour_pairs = self
-                .owned
-                .par_iter()
-                .enumerate()
-                .filter(|(_, &owned)| owned)
-                .map(|(i, _)| lists.neighbours(i).len())
-                .sum();
-            // The summation density needs nothing of the ghosts until the next exchange;
-            // the continuity density drifts with the velocities of those within reach,
-            // which their last kick here gives exactly (their own neighbours, within two
-            // support radii of this process's particles, are all here).
-            self.ghosts = true;
-            if !continuity {
-                self.drop_ghosts(particles);
-            }
+        if slab.is_some() {
+            self.finish_halo_pass(particles, walls.is_some());
         }
         Ok(())
-    }
-
-    /// Drops the ghosts of the last force pass with a [`Halo`]: the owned particles keep
-    /// their order and accelerations. The wall samples and lists index the dropped order from
-    /// here on, so nothing reads them before the next force pass rebuilds them.
-    fn drop_ghosts(&mut self, particles: &mut Particles) {
-        particles.retain(&self.owned);
-        let mut owned = self.owned.iter();
-        self.acceleration
-            .retain(|_| *owned.next().unwrap_or(&false));
-        if !self.wall_terms.is_empty() {
-            let mut owned = self.owned.iter();
-            self.wall_terms.retain(|_| *owned.next().unwrap_or(&false));
-        }
-        self.ghosts = false;
-    }
-
-    /// With a [`Halo`] and walls in the sums: per particle (in the particles' order), the
-    /// model object of its wall sample at the last force pass and the sample's acceleration,
-    /// m/s² (`u32::MAX` and zero without one): what [`wall_loads`](Self::wall_loads) sums,
-    /// for summing the processes' particles in one process's order. Empty otherwise.
-    pub fn wall_terms(&self) -> &[(u32, Vec3)] {
-        &self.wall_terms
     }
 
     /// The neighbour lists of the particles' positions; with cell indexing the particles are
