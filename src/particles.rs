@@ -39,6 +39,17 @@ impl Particles {
         }
     }
 
+    /// No particles, room for `n`.
+    pub fn with_capacity(n: usize) -> Self {
+        Particles {
+            id: Vec::with_capacity(n),
+            position: Vec::with_capacity(n),
+            velocity: Vec::with_capacity(n),
+            density: Vec::with_capacity(n),
+            pressure: Vec::with_capacity(n),
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.position.len()
     }
@@ -95,6 +106,21 @@ impl PermuteScratch {
     pub fn vectors(&mut self) -> &mut Vec<Vec3> {
         &mut self.vectors
     }
+}
+
+/// Particles of the given ids, each with values that a lossy encoding would change (tests).
+#[cfg(test)]
+pub(crate) fn sample(ids: impl IntoIterator<Item = u32>) -> Particles {
+    let mut p = Particles::default();
+    for i in ids {
+        let x = f64::from(i) * 1e-3;
+        p.id.push(ParticleId(i));
+        p.position.push(Vec3::new(x, -0.5 * x, x.sin()));
+        p.velocity.push(Vec3::new(1.0 / (x + 1.0), -x, -0.0));
+        p.density.push(1000.0 + x);
+        p.pressure.push(x * x);
+    }
+    p
 }
 
 #[cfg(test)]

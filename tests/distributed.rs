@@ -1,5 +1,6 @@
-//! `simulate` on several MPI ranks (`--features mpi`, `make mpi-test`): the same frame,
-//! checkpoint and load bytes as one process at 2 and 3 ranks, a rank
+//! `simulate` on several MPI ranks (`--features mpi`, `make mpi-test`): the same frame and
+//! load bytes as one process at 2 and 3 ranks (each rank writing its part of the frames) and
+//! the same checkpointed state, a rank
 //! killed mid-run stopping the run with only complete frames and `--resume` (on ranks)
 //! finishing it to the same bytes, and what a distributed run does not do refused.
 //!
@@ -10,6 +11,8 @@
 mod common;
 
 use common::{data, same_bytes, Sandbox};
+use floodsph::frames::Checkpoint;
+use floodsph::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -76,13 +79,13 @@ fn files(dir: &Path) -> Vec<String> {
     names
 }
 
-/// Every frame and the checkpoint of `b` are `a`'s bytes.
+/// Every frame of `b` is `a`'s bytes, and its checkpoint holds `a`'s state.
 fn assert_same_frames(a: &Path, b: &Path) {
     let names: Vec<String> = files(a)
         .into_iter()
-        .filter(|n| n.starts_with("frame_") || n == "_checkpoint.bin")
+        .filter(|n| n.starts_with("frame_"))
         .collect();
-    assert_eq!(names.len(), 8, "{names:?}");
+    assert_eq!(names.len(), 7, "{names:?}");
     for name in &names {
         assert!(
             same_bytes(&a.join(name), &b.join(name)),
@@ -91,6 +94,78 @@ fn assert_same_frames(a: &Path, b: &Path) {
             a.display()
         );
     }
+    assert_same_state(a, b);
+}
+
+/// Per particle by id, the bits of its position, velocity, density, pressure and acceleration;
+/// the histories; the clock.
+type State = (Vec<(u32, [u64; 11])>, Vec<f64>, String);
+
+/// A checkpoint's particles and their accelerations, by id, and its clock: what a resumed run
+/// starts from. (A distributed run's checkpoint has a part per rank, each a range of ids, so
+/// its bytes are not one process's; its state is, bit for bit.)
+fn state(dir: &Path) -> State {
+    let text = std::fs::read_to_string(dir.join("..").join("dam.toml")).unwrap();
+    let scene = Scene::parse(&text, &dir.join("..").join("dam.toml")).unwrap();
+    let checkpoint = Checkpoint::load(dir, &scene).unwrap();
+    // Each part's blob: accelerations (a u64 count, then f64s), then the histories.
+    let (mut accelerations, mut histories) = (Vec::new(), Vec::new());
+    for blob in &checkpoint.solver_states {
+        let mut at = 0;
+        for array in 0..3 {
+            let count = u64::from_le_bytes(blob[at..at + 8].try_into().unwrap()) as usize;
+            let values = blob[at + 8..at + 8 + 8 * count]
+                .chunks_exact(8)
+                .map(|b| f64::from_le_bytes(b.try_into().unwrap()));
+            if array == 0 {
+                accelerations.extend(values);
+            } else {
+                histories.extend(values);
+            }
+            at += 8 + 8 * count;
+        }
+    }
+    let p = &checkpoint.particles;
+    let mut rows: Vec<(u32, [u64; 11])> = (0..p.len())
+        .map(|i| {
+            let a = &accelerations[3 * i..3 * i + 3];
+            let v = [
+                p.position[i].x,
+                p.position[i].y,
+                p.position[i].z,
+                p.velocity[i].x,
+                p.velocity[i].y,
+                p.velocity[i].z,
+                p.density[i],
+                p.pressure[i],
+                a[0],
+                a[1],
+                a[2],
+            ];
+            (p.id[i].0, v.map(f64::to_bits))
+        })
+        .collect();
+    rows.sort_unstable_by_key(|r| r.0);
+    let clock = format!(
+        "{} {} {} {}",
+        checkpoint.frame, checkpoint.time, checkpoint.step, checkpoint.removed
+    );
+    (rows, histories, clock)
+}
+
+fn assert_same_state(a: &Path, b: &Path) {
+    let (rows_a, histories_a, clock_a) = state(a);
+    let (rows_b, histories_b, clock_b) = state(b);
+    assert_eq!(clock_a, clock_b, "checkpoint clocks");
+    assert_eq!(rows_a.len(), rows_b.len(), "checkpoint particles");
+    assert!(rows_a == rows_b, "the checkpoints' states differ");
+    assert!(
+        histories_a
+            .iter()
+            .map(|v| v.to_bits())
+            .eq(histories_b.iter().map(|v| v.to_bits())),
+        "histories differ"
+    );
 }
 
 /// Runs the sandbox's scene alone (into `one`) and on 2 and 3 ranks: the frames, the
@@ -230,12 +305,21 @@ fn a_rank_killed_mid_run_stops_it_and_resume_on_ranks_finishes_it() {
             .unwrap_or_else(|e| panic!("{name} unreadable after the kill: {e}"));
         assert_eq!(read.len(), 4000, "{name}");
     }
+    // A rank killed inside a shared write leaves its temporary (hidden from pyarrow by its
+    // dot); the next run's start removes it.
+    assert!(
+        files(&killed)
+            .iter()
+            .all(|n| !n.contains(".tmp") || (n.starts_with('.') && n.ends_with(".shared.tmp"))),
+        "{:?}",
+        files(&killed)
+    );
+    run_ok(&sb, 2, "killed", &["--resume"]);
     assert!(
         files(&killed).iter().all(|n| !n.contains(".tmp")),
         "{:?}",
         files(&killed)
     );
-    run_ok(&sb, 2, "killed", &["--resume"]);
     assert_same_frames(&sb.path("reference"), &killed);
 }
 

@@ -299,7 +299,7 @@ fn a_killed_write_leaves_earlier_frames_readable() {
             .iter()
             .for_each(|v| blob.extend_from_slice(&v.to_le_bytes()));
     }
-    assert_eq!(resumed.solver_state, blob);
+    assert_eq!(resumed.solver_states, vec![blob]);
     // The state from the checkpoint writes the same frame, byte for byte.
     let again = dir.path().join("again");
     FrameWriter::new(&again, &scene)
@@ -363,7 +363,7 @@ fn checkpoint_round_trip_is_exact_and_refuses_another_scene() {
         step: 1234,
         removed: 17,
         particles,
-        solver_state: (0..=255u8).collect(),
+        solver_states: vec![(0..=255u8).collect()],
     };
     checkpoint.save(dir.path()).unwrap();
     let back = Checkpoint::load(dir.path(), &scene).unwrap();
@@ -444,7 +444,7 @@ fn pandas_reads_the_directory_as_one_table() {
         step: 3,
         removed: 0,
         particles: states[2].clone(),
-        solver_state: vec![1, 2, 3],
+        solver_states: vec![vec![1, 2, 3]],
     }
     .save(&out)
     .unwrap();
@@ -544,7 +544,7 @@ fn measure_frame_size_and_speed() {
         step: 0,
         removed: 0,
         particles: p.clone(),
-        solver_state: vec![],
+        solver_states: vec![vec![]],
     };
     let start = Instant::now();
     checkpoint.save(&dir).unwrap();

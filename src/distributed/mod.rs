@@ -1,17 +1,20 @@
 //! One scene on several processes (MPI ranks): the fluid cut into slabs, one per rank
 //! (`slabs.rs`), each rank advancing the particles it owns with copies of its neighbours'
 //! particles within reach (the halo), the ranks agreeing on one time step and combining their
-//! statistics, and rank 0 gathering each frame to write it as one process would.
+//! statistics, and every rank writing its range of ids of each frame and checkpoint
+//! ([`by_id`], `crate::frames::shared`).
 //!
 //! Same bits as one process: the solver orders each cell's particles by id
 //! (`neighbours::cell_index`), so a particle's neighbours, and every sum over them, come in
 //! the same order whichever particles beside them a rank holds; a halo of two support radii
 //! gives every neighbour of an owned particle its exact density (its own neighbours are all
 //! there); the time step is the minimum of the ranks' steps, each a non-increasing function of
-//! the rank's largest speed and acceleration, so it is the step of the largest over all; rank
-//! 0 puts a gathered frame back in one process's memory order ([`Domain::gather`]) and sums
-//! the loads on the model over it in that order. The frames, checkpoints and loads are then
-//! byte-identical to a single process's, whatever the rank count (tests/distributed.rs).
+//! the rank's largest speed and acceleration, so it is the step of the largest over all; the
+//! ranks write a frame's row groups by id ranges that start on row-group boundaries, so the
+//! file is one process's; rank 0 sums the loads on the model over the particles with a wall
+//! sample in one process's memory order ([`Domain::gather_loads`]). The frames and loads are
+//! then byte-identical to a single process's, whatever the rank count, and the checkpoint
+//! holds the same state (tests/distributed.rs).
 //!
 //! The continuity density drifts with the neighbours' mid-step velocities before the drift:
 //! the solver keeps the ghosts of a force pass until then ([`Halo`]), their last kick
@@ -20,15 +23,17 @@
 //!
 //! The messages of a step: one all-to-all of the particles that change owner and the halo
 //! copies ([`RECORD`] f64 a particle), and one reduction of the step's statistics; at a
-//! frame, one gather to rank 0 and the rebalancing histogram; at a gauge sample, a gather of
-//! the particles near the gauges ([`Domain::gather_near`]).
+//! frame, the id histograms and one all-to-all to the writers ([`Domain::share_by_id`]), the
+//! gather of the wall samples for the loads, the shared writes' reductions, and the
+//! rebalancing histogram; at a gauge sample, a gather of the particles near the gauges
+//! ([`Domain::gather_near`]).
 //!
-//! What it does not do (yet): write a frame from every rank (rank 0 gathers it, so it needs
-//! the whole frame's memory), DFSPH (its solves need exchanges within the step),
+//! What it does not do (yet): DFSPH (its solves need exchanges within the step),
 //! decompositions other than slabs; every rank loads the whole grid and, at the start, makes
 //! (or reads from the checkpoint) the whole fluid before keeping its slab. The communication itself is behind
 //! [`Communicator`]: `mpi.rs` (the `mpi` cargo feature) over MPI, [`Single`] for one process.
 
+pub mod by_id;
 pub mod slabs;
 
 #[cfg(feature = "mpi")]
@@ -55,19 +60,6 @@ pub trait Halo {
 /// f64 values a particle travels as between ranks: id, position, velocity, density, pressure.
 pub const RECORD: usize = 9;
 
-/// f64 values a particle of a gathered frame travels as: [`RECORD`], its acceleration, and
-/// its wall sample's object (−1 without one) and acceleration.
-pub const FRAME_RECORD: usize = RECORD + 7;
-
-/// A frame of the whole fluid, gathered on rank 0.
-pub struct Gathered {
-    /// In one process's memory order.
-    pub particles: Particles,
-    pub accelerations: Vec<Vec3>,
-    /// The forces on the model's objects, N, summed in one process's order.
-    pub loads: Vec<Vec3>,
-}
-
 /// The collective operations a distributed run uses, on every rank at once.
 pub trait Communicator {
     fn rank(&self) -> usize;
@@ -81,6 +73,8 @@ pub trait Communicator {
     fn max(&self, values: &mut [f64]);
     /// Rank 0 gets every rank's `data`, concatenated in rank order; the others `None`.
     fn gather(&self, data: &[f64]) -> Option<Vec<f64>>;
+    /// Rank 0 gets every rank's `bytes`, one entry a rank; the others `None`.
+    fn gather_bytes(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>>;
 }
 
 /// One process: every collective is the identity.
@@ -102,6 +96,9 @@ impl Communicator for Single {
     fn max(&self, _: &mut [f64]) {}
     fn gather(&self, data: &[f64]) -> Option<Vec<f64>> {
         Some(data.to_vec())
+    }
+    fn gather_bytes(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>> {
+        Some(vec![bytes.to_vec()])
     }
 }
 
@@ -229,6 +226,11 @@ impl<'c> Domain<'c> {
         self.comm.rank() == 0
     }
 
+    /// The ranks' communicator.
+    pub fn comm(&self) -> &'c dyn Communicator {
+        self.comm
+    }
+
     pub fn slabs(&self) -> &Slabs {
         &self.slabs
     }
@@ -287,81 +289,6 @@ impl<'c> Domain<'c> {
         let mut failed = [f64::from(u8::from(!ok))];
         self.comm.max(&mut failed);
         failed[0] == 0.0
-    }
-
-    /// Rank 0 gets the whole fluid and its accelerations, in the order one process would
-    /// hold them (by cell, then id: `search`'s [`NeighbourSearch::cell_order`]); the
-    /// others `None`. `particles` may hold ghosts: each rank sends the particles it owns.
-    /// With `wall_terms` (the solver's, per particle), the loads on the `objects` are summed
-    /// over the gathered particles in that order, as one process sums its wall samples, so
-    /// they are its bits too.
-    pub fn gather(
-        &self,
-        particles: &Particles,
-        accelerations: &[Vec3],
-        (wall_terms, particle_mass, objects): (&[(u32, Vec3)], f64, usize),
-        search: &mut NeighbourSearch,
-    ) -> Result<Option<Gathered>, NeighbourError> {
-        let slab = self.slab();
-        let mut data = Vec::with_capacity(particles.len() * FRAME_RECORD);
-        for (i, acceleration) in accelerations.iter().enumerate() {
-            if !slab.owns(&particles.position[i]) {
-                continue;
-            }
-            push_record(&mut data, particles, i);
-            data.extend_from_slice(acceleration.as_slice());
-            let (object, a) = wall_terms
-                .get(i)
-                .copied()
-                .unwrap_or((u32::MAX, Vec3::zeros()));
-            data.push(if object == u32::MAX {
-                -1.0
-            } else {
-                f64::from(object)
-            });
-            data.extend_from_slice(a.as_slice());
-        }
-        let Some(all) = self.comm.gather(&data) else {
-            return Ok(None);
-        };
-        drop(data);
-        let n = all.len() / FRAME_RECORD;
-        let mut whole = Particles::default();
-        let mut whole_accelerations = Vec::with_capacity(n);
-        for record in all.chunks_exact(FRAME_RECORD) {
-            pull_record(&mut whole, record);
-            whole_accelerations.push(Vec3::new(record[9], record[10], record[11]));
-        }
-        let identity: Vec<u32>;
-        let order = match search.cell_order(&whole.position, &whole.id)? {
-            Some(order) => order,
-            None => {
-                identity = (0..n as u32).collect();
-                &identity
-            }
-        };
-        let mut scratch = crate::particles::PermuteScratch::default();
-        whole.permute(order, &mut scratch);
-        let accelerations = order
-            .iter()
-            .map(|&o| whole_accelerations[o as usize])
-            .collect();
-        let mut loads = Vec::new();
-        if !wall_terms.is_empty() {
-            loads.resize(objects.max(1), Vec3::zeros());
-            for &o in order {
-                let record = &all[o as usize * FRAME_RECORD..][..FRAME_RECORD];
-                if record[12] >= 0.0 {
-                    let a = Vec3::new(record[13], record[14], record[15]);
-                    loads[record[12] as usize] -= a * particle_mass;
-                }
-            }
-        }
-        Ok(Some(Gathered {
-            particles: whole,
-            accelerations,
-            loads,
-        }))
     }
 }
 

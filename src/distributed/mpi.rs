@@ -12,7 +12,7 @@
 
 use super::Communicator;
 use mpi::collective::SystemOperation;
-use mpi::datatype::{Partition, PartitionMut};
+use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::traits::{Communicator as _, CommunicatorCollectives as _, Root as _};
 use mpi::Count;
 
@@ -91,6 +91,29 @@ impl Communicator for Mpi {
     }
 
     fn gather(&self, data: &[f64]) -> Option<Vec<f64>> {
+        self.gather_varcount(data).map(|(all, _)| all)
+    }
+
+    fn gather_bytes(&self, bytes: &[u8]) -> Option<Vec<Vec<u8>>> {
+        let (all, counts) = self.gather_varcount(bytes)?;
+        let displs = displacements(&counts);
+        Some(
+            counts
+                .iter()
+                .zip(&displs)
+                .map(|(&c, &d)| all[d as usize..][..c as usize].to_vec())
+                .collect(),
+        )
+    }
+}
+
+impl Mpi {
+    /// Rank 0 gets every rank's `data`, concatenated in rank order, and each rank's count;
+    /// the others `None`.
+    fn gather_varcount<T: Equivalence + Copy + Default>(
+        &self,
+        data: &[T],
+    ) -> Option<(Vec<T>, Vec<Count>)> {
         let root = self.world.process_at_rank(0);
         let n = count(data.len());
         if self.world.rank() != 0 {
@@ -102,9 +125,9 @@ impl Communicator for Mpi {
         root.gather_into_root(&n, &mut counts[..]);
         let displs = displacements(&counts);
         let total = counts.iter().map(|&c| c as usize).sum();
-        let mut all = vec![0.0; total];
+        let mut all = vec![T::default(); total];
         let mut incoming = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
         root.gather_varcount_into_root(data, &mut incoming);
-        Some(all)
+        Some((all, counts))
     }
 }

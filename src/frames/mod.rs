@@ -18,6 +18,7 @@
 
 mod checkpoint;
 mod reader;
+pub(crate) mod shared;
 mod writer;
 
 use std::path::{Path, PathBuf};
@@ -28,6 +29,7 @@ use crate::scene::{Scene, SceneError};
 pub use checkpoint::{Checkpoint, CheckpointRef, SolverStateRef, StateArray, CHECKPOINT_FILE};
 pub use reader::{list_frames, read_frame, read_frame_bytes};
 pub use writer::FrameWriter;
+pub(crate) use writer::ROW_GROUP_ROWS;
 
 /// Version of the frame layout (columns, types, metadata keys); bumped on any change a reader
 /// would notice.
@@ -161,12 +163,17 @@ pub enum FramesError {
     /// `--resume` without a checkpoint, or with one that is corrupt or for another scene.
     #[error("{}: {message}", path.display())]
     Checkpoint { path: PathBuf, message: String },
+    /// Another rank of a distributed run failed its part of a shared file (it reports why).
+    #[error("another rank of the run failed to write its part")]
+    Peer,
 }
 
 impl Classify for FramesError {
     fn exit_kind(&self) -> ExitKind {
         match self {
-            FramesError::Write { .. } | FramesError::Encode { .. } => ExitKind::Runtime,
+            FramesError::Write { .. } | FramesError::Encode { .. } | FramesError::Peer => {
+                ExitKind::Runtime
+            }
             FramesError::Read { source, .. } => source.exit_kind(),
             FramesError::NotParquet { .. }
             | FramesError::Invalid { .. }

@@ -18,7 +18,7 @@ use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::schema::types::ColumnPath;
 
 use super::{
@@ -39,7 +39,7 @@ const SLICE_ROWS: usize = 64 * 1024;
 /// Rows of a row group (a multiple of [`SLICE_ROWS`]): the writer holds one row group's encoded
 /// pages, not a frame's (19 bytes a particle, at the run's peak). Measured at 703 125
 /// particles: row groups of 65 536 rows made the file 2.6 % larger, of 262 144 0.3 %.
-const ROW_GROUP_ROWS: usize = 4 * SLICE_ROWS;
+pub(crate) const ROW_GROUP_ROWS: usize = 4 * SLICE_ROWS;
 
 /// Writes the frames of one run into an output directory.
 pub struct FrameWriter {
@@ -72,6 +72,12 @@ impl FrameWriter {
         Self::start(dir.as_ref(), scene, first_frame)
     }
 
+    /// A writer of its part of the frames for a rank other than 0 of a distributed run: it
+    /// leaves the directory, which rank 0's writer prepared, alone.
+    pub fn beside(dir: impl AsRef<Path>, scene: &Scene) -> Self {
+        Self::with_layout(dir.as_ref(), scene)
+    }
+
     fn start(dir: &Path, scene: &Scene, first_frame: u32) -> Result<Self, FramesError> {
         let write_error = |source| FramesError::Write {
             path: dir.to_path_buf(),
@@ -87,6 +93,7 @@ impl FrameWriter {
                 // Temporaries of a killed run, and the checkpoint of a fresh one.
                 None => {
                     (name.starts_with(".frame_") && name.ends_with(".tmp"))
+                        || (name.starts_with(".") && name.ends_with(".shared.tmp"))
                         || (first_frame == 0 && name == CHECKPOINT_FILE)
                 }
             };
@@ -96,6 +103,10 @@ impl FrameWriter {
                     .map_err(|source| FramesError::Write { path, source })?;
             }
         }
+        Ok(Self::with_layout(dir, scene))
+    }
+
+    fn with_layout(dir: &Path, scene: &Scene) -> Self {
         let columns = scene.output.columns.clone();
         let fields: Vec<Field> = columns
             .iter()
@@ -122,7 +133,7 @@ impl FrameWriter {
             ),
         ];
         let (schema, properties) = encoding(&columns, &fields, &metadata);
-        Ok(FrameWriter {
+        FrameWriter {
             dir: dir.to_path_buf(),
             columns,
             fields,
@@ -131,7 +142,7 @@ impl FrameWriter {
             properties,
             order: Vec::new(),
             bytes_written: 0,
-        })
+        }
     }
 
     /// Records the hash of the model mesh the run collides with ([`crate::mesh::TriMesh::hash`],
@@ -163,7 +174,6 @@ impl FrameWriter {
         particles: &Particles,
     ) -> Result<PathBuf, FramesError> {
         let path = frame_path(&self.dir, frame);
-        self.sort_rows(particles);
         let write_error = |source| FramesError::Write {
             path: path.clone(),
             source,
@@ -173,9 +183,26 @@ impl FrameWriter {
             source,
         };
         let file = AtomicFile::create(&path).map_err(write_error)?;
+        let file = self
+            .encode(file, frame, time, particles)
+            .map_err(encode_error)?;
+        file.commit().map_err(write_error)?;
+        let len = std::fs::metadata(&path).map_err(write_error)?.len();
+        self.add_bytes_written(len);
+        Ok(path)
+    }
+
+    /// Encodes the frame's rows (sorted by id) into `sink` as a whole Parquet file.
+    pub(crate) fn encode<W: std::io::Write + Send>(
+        &mut self,
+        sink: W,
+        frame: u32,
+        time: f64,
+        particles: &Particles,
+    ) -> Result<W, parquet::errors::ParquetError> {
+        self.sort_rows(particles);
         let mut writer =
-            ArrowWriter::try_new(file, self.schema.clone(), Some(self.properties.clone()))
-                .map_err(encode_error)?;
+            ArrowWriter::try_new(sink, self.schema.clone(), Some(self.properties.clone()))?;
         // Slice by slice: the Arrow columns of a whole frame were 48 bytes a particle on top of
         // the run's peak.
         // At least one batch: an empty frame is written as an empty batch, as it always was.
@@ -183,16 +210,17 @@ impl FrameWriter {
         loop {
             let end = (start + SLICE_ROWS).min(particles.len());
             let batch = self.batch(frame, time, particles, start..end);
-            writer.write(&batch).map_err(encode_error)?;
+            writer.write(&batch)?;
             start = end;
             if start == particles.len() {
                 break;
             }
         }
-        let file = writer.into_inner().map_err(encode_error)?;
-        file.commit().map_err(write_error)?;
-        self.bytes_written += std::fs::metadata(&path).map_err(write_error)?.len();
-        Ok(path)
+        writer.into_inner()
+    }
+
+    pub(crate) fn add_bytes_written(&mut self, bytes: u64) {
+        self.bytes_written += bytes;
     }
 
     /// The row order: particles sorted by id.
@@ -273,8 +301,13 @@ fn encoding(
         .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
         .collect();
     let schema = Arc::new(Schema::new_with_metadata(fields.to_vec(), schema_metadata));
+    // Statistics per column chunk, no page index: its offsets would tie a row group's bytes
+    // to where the file's other row groups end, and the ranks of a distributed run write
+    // theirs apart (`shared.rs`).
     let mut properties = WriterProperties::builder()
         .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
+        .set_statistics_enabled(EnabledStatistics::Chunk)
+        .set_offset_index_disabled(true)
         .set_compression(Compression::ZSTD(
             ZstdLevel::try_new(ZSTD_LEVEL).expect("a valid zstd level"),
         ))

@@ -21,24 +21,23 @@
 pub mod memory;
 pub mod setup;
 mod share;
+mod state;
 
 use crate::cli::{Classify, ExitKind};
 use crate::collision::CollisionError;
 use crate::distance_grid::GridError;
 use crate::distributed::{Communicator, Single};
-use crate::frames::{
-    Checkpoint, CheckpointRef, FrameWriter, FramesError, SolverStateRef, StateArray,
-};
+use crate::frames::{Checkpoint, FrameWriter, FramesError};
 use crate::gauges::{self, GaugeRecorder, LoadRecorder};
-use crate::geometry::Vec3;
 use crate::memory::format_bytes;
 use crate::mesh::MeshError;
 use crate::particles::Particles;
 use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::solver::{Solver, SolverError, StepStats};
-use share::Share;
-use std::path::{Path, PathBuf};
+use share::{Frame, Share};
+use state::{decode_states, save_checkpoint};
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// How to run a scene.
@@ -262,8 +261,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<RunSummary, Simulation
 }
 
 /// [`run`] as one of the processes of `comm` (`crate::distributed`): each advances its slab
-/// of the fluid, and the first writes the frames, the checkpoints and the loads (the others
-/// write nothing); every process returns the run's summary.
+/// of the fluid and writes its range of ids of every frame and checkpoint, and the first
+/// writes the gauges and the loads; every process returns the run's summary.
 pub fn run_on(
     scene: &Scene,
     options: &RunOptions,
@@ -315,7 +314,7 @@ pub fn run_on(
     let mut restored = None;
     let (mut particles, mut clock) = if options.resume {
         let checkpoint = Checkpoint::load(&options.output, scene)?;
-        restored = Some(decode_state(&checkpoint.solver_state));
+        restored = Some(decode_states(&checkpoint.solver_states));
         let clock = Clock {
             frame: checkpoint.frame,
             time: checkpoint.time,
@@ -374,16 +373,14 @@ pub fn run_on(
             collider.walls(),
         )
         .map_err(SimulationError::Solver)?;
+    // Every rank writes its part of the frames; rank 0's writer prepares the directory, and
+    // the first shared write (a collective) comes after it.
     let mut writer = match (share.is_root(), options.resume) {
-        (false, _) => None,
-        (true, true) => Some(FrameWriter::resume(
-            &options.output,
-            scene,
-            clock.frame + 1,
-        )?),
-        (true, false) => Some(FrameWriter::new(&options.output, scene)?),
+        (false, _) => FrameWriter::beside(&options.output, scene),
+        (true, true) => FrameWriter::resume(&options.output, scene, clock.frame + 1)?,
+        (true, false) => FrameWriter::new(&options.output, scene)?,
     };
-    if let (Some(obstacle), Some(writer)) = (&obstacle, writer.as_mut()) {
+    if let Some(obstacle) = &obstacle {
         let hash = blake3::Hash::from_bytes(obstacle.grid.mesh_hash());
         writer.set_model_mesh_hash(hash.to_hex().to_string());
     }
@@ -414,24 +411,51 @@ pub fn run_on(
                       loads: &mut Option<LoadRecorder>| {
         let result = (|| {
             let objects = collider.walls().map_or(0, |w| w.object_count());
-            let whole = share.frame(particles, solver, objects)?;
-            let (Some(writer), Some(frame)) = (writer.as_mut(), whole) else {
-                return Ok(());
-            };
-            if let Some(loads) = loads {
-                loads.record(clock.frame, clock.time, &frame.loads);
+            let frame = share.frame(particles, solver, objects)?;
+            if let (Some(recorder), Some(on_model)) = (loads.as_mut(), frame.loads()) {
+                recorder.record(clock.frame, clock.time, on_model);
             }
-            let (particles, accelerations) = (&frame.particles, &frame.accelerations);
-            writer.write_frame(clock.frame, clock.time, particles)?;
-            let histories = (gauges.rows(), loads.as_ref().map_or(&[][..], |l| l.rows()));
-            save_checkpoint(
-                &options.output,
-                scene,
-                clock,
-                particles,
-                (accelerations, &solver.warm_start(), histories),
-            )
+            // The histories travel in rank 0's part of the checkpoint.
+            let histories = match (&frame, loads.as_ref()) {
+                (Frame::Range { loads: None, .. }, _) => (&[][..], &[][..]),
+                (_, loads) => (gauges.rows(), loads.map_or(&[][..], |l| l.rows())),
+            };
+            let warm_start = solver.warm_start();
+            match &frame {
+                Frame::Whole {
+                    particles,
+                    accelerations,
+                    ..
+                } => {
+                    writer.write_frame(clock.frame, clock.time, particles)?;
+                    save_checkpoint(
+                        (&options.output, None),
+                        scene,
+                        clock,
+                        particles,
+                        (accelerations, &warm_start[..], histories),
+                    )
+                }
+                Frame::Range { range, comm, .. } => {
+                    writer.write_frame_shared(*comm, clock.frame, clock.time, range)?;
+                    save_checkpoint(
+                        (&options.output, Some(*comm)),
+                        scene,
+                        clock,
+                        &range.particles,
+                        (&range.accelerations, &warm_start[..], histories),
+                    )
+                }
+            }
         })();
+        // Another rank's failure inside a shared write: this rank reports it as such.
+        let result = match result {
+            Err(SimulationError::Frames(FramesError::Peer)) => Err(SimulationError::PeerFailed {
+                frame: clock.frame,
+                written: clock.frame.saturating_sub(1),
+            }),
+            other => other,
+        };
         // A rank that cannot go on stops them all here, not in the next step's exchange.
         if share.all_ok(result.is_ok()) {
             return Ok(());
@@ -597,81 +621,6 @@ pub fn breakdown(stats: &StepStats, limit: &SpeedLimit) -> Option<(String, Optio
         ));
     }
     None
-}
-
-/// The solver's state of a checkpoint: accelerations, DFSPH's warm starts, and the gauge and
-/// load histories.
-type SolverArrays<'a> = (&'a [Vec3], &'a [f64], (&'a [f64], &'a [f64]));
-
-/// Writes the checkpoint of the state after a frame: the particles in the solver's memory order
-/// and, as the solver state, its accelerations, then the gauges' and loads' histories (each as
-/// a `u64` count of f64 values, then the values, little-endian), which a resumed run puts back.
-fn save_checkpoint(
-    dir: &Path,
-    scene: &Scene,
-    clock: &Clock,
-    particles: &Particles,
-    (accelerations, warm_start, (gauge_rows, load_rows)): SolverArrays,
-) -> Result<(), SimulationError> {
-    // Written straight into the file (no blob of 24 bytes a particle at the run's peak).
-    // DFSPH's warm starts last; WCSPH writes none (its checkpoints stay as they were).
-    let arrays = [
-        StateArray::Vectors(accelerations),
-        StateArray::Scalars(gauge_rows),
-        StateArray::Scalars(load_rows),
-        StateArray::Scalars(warm_start),
-    ];
-    let count = if warm_start.is_empty() { 3 } else { 4 };
-    CheckpointRef {
-        scene_hash: scene.hash(),
-        frame: clock.frame,
-        time: clock.time,
-        step: clock.step,
-        removed: clock.removed,
-        particles,
-        solver_state: SolverStateRef::Arrays(&arrays[..count]),
-    }
-    .save(dir)?;
-    Ok(())
-}
-
-/// What [`save_checkpoint`] encoded: accelerations, gauge and load histories, DFSPH's warm starts
-/// (empty when absent) (`None` if the bytes are not three or four whole arrays; the caller
-/// refuses the checkpoint).
-type SolverState = (Vec<Vec3>, Vec<f64>, Vec<f64>, Vec<f64>);
-
-fn decode_state(bytes: &[u8]) -> Option<SolverState> {
-    let mut at = 0;
-    let flat = read_array(bytes, &mut at)?;
-    let gauges = read_array(bytes, &mut at)?;
-    let loads = read_array(bytes, &mut at)?;
-    let warm_start = if at < bytes.len() {
-        read_array(bytes, &mut at)?
-    } else {
-        Vec::new()
-    };
-    if at != bytes.len() || flat.len() % 3 != 0 {
-        return None;
-    }
-    let accelerations = flat
-        .chunks_exact(3)
-        .map(|c| Vec3::new(c[0], c[1], c[2]))
-        .collect();
-    Some((accelerations, gauges, loads, warm_start))
-}
-
-/// One `u64` count and that many f64 values at `*at`, little-endian; moves `at` past them.
-fn read_array(bytes: &[u8], at: &mut usize) -> Option<Vec<f64>> {
-    let count = u64::from_le_bytes(bytes.get(*at..*at + 8)?.try_into().ok()?) as usize;
-    *at += 8;
-    let end = at.checked_add(count.checked_mul(8)?)?;
-    let values = bytes
-        .get(*at..end)?
-        .chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default()))
-        .collect();
-    *at = end;
-    Some(values)
 }
 
 #[cfg(test)]

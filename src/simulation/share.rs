@@ -4,6 +4,7 @@
 
 use super::SimulationError;
 use crate::collision::Collider;
+use crate::distributed::by_id::IdRange;
 use crate::distributed::{Communicator, Domain, ExchangeTotals};
 use crate::gauges::GaugeRecorder;
 use crate::geometry::Vec3;
@@ -14,18 +15,38 @@ use crate::solver::{Solver, SolverError, StepStats};
 use crate::walls::WallModel;
 use std::borrow::Cow;
 
-/// What the writing process has of a frame.
-pub(super) struct Frame<'a> {
-    pub particles: Cow<'a, Particles>,
-    pub accelerations: Cow<'a, [Vec3]>,
-    pub loads: Cow<'a, [Vec3]>,
+/// What a process writes of a frame.
+pub(super) enum Frame<'a> {
+    /// One process: all of it.
+    Whole {
+        particles: &'a Particles,
+        accelerations: &'a [Vec3],
+        loads: &'a [Vec3],
+    },
+    /// A rank of several: its range of ids, written with the others; the loads on rank 0.
+    Range {
+        range: IdRange,
+        loads: Option<Vec<Vec3>>,
+        comm: &'a dyn Communicator,
+    },
+}
+
+impl Frame<'_> {
+    /// The loads on the model's objects, on the process that records them.
+    pub fn loads(&self) -> Option<&[Vec3]> {
+        match self {
+            Frame::Whole { loads, .. } => Some(loads),
+            Frame::Range { loads, .. } => loads.as_deref(),
+        }
+    }
 }
 
 pub(super) enum Share<'c> {
     Whole,
     Part {
         domain: Box<Domain<'c>>,
-        /// Puts what rank 0 gathers (a frame, a gauge sample) in one process's order.
+        /// Puts what rank 0 gathers (the wall samples for the loads, a gauge sample) in one
+        /// process's order.
         search: Box<NeighbourSearch>,
     },
 }
@@ -140,36 +161,41 @@ impl<'c> Share<'c> {
         }
     }
 
-    /// The whole fluid at a frame, its accelerations and the loads on the model's
-    /// `objects` (empty without walls in the sums), on the process that writes them
-    /// (`None` on the others). Then, for a rank, new slabs for the next steps.
+    /// What this process writes of a frame: all of it for one process; for a rank, its
+    /// range of ids (`distributed::by_id`), and the loads on the model's `objects` (empty
+    /// without walls in the sums) on rank 0. Then, for a rank, new slabs for the next steps.
     pub fn frame<'a>(
-        &mut self,
+        &'a mut self,
         particles: &'a Particles,
         solver: &'a Solver,
         objects: usize,
-    ) -> Result<Option<Frame<'a>>, SimulationError> {
+    ) -> Result<Frame<'a>, SimulationError> {
         match self {
-            Share::Whole => Ok(Some(Frame {
-                particles: Cow::Borrowed(particles),
-                accelerations: Cow::Borrowed(solver.accelerations()),
-                loads: Cow::Borrowed(solver.wall_loads()),
-            })),
+            Share::Whole => Ok(Frame::Whole {
+                particles,
+                accelerations: solver.accelerations(),
+                loads: solver.wall_loads(),
+            }),
             Share::Part { domain, search } => {
                 let terms = (
                     solver.wall_terms(),
                     solver.parameters().particle_mass,
                     objects,
                 );
-                let whole = domain
-                    .gather(particles, solver.accelerations(), terms, search)
+                let loads = domain
+                    .gather_loads(particles, terms, search)
                     .map_err(|e| SimulationError::Solver(e.into()))?;
+                let range = domain.share_by_id(
+                    particles,
+                    solver.accelerations(),
+                    crate::frames::ROW_GROUP_ROWS,
+                );
                 domain.rebalance(particles);
-                Ok(whole.map(|g| Frame {
-                    particles: Cow::Owned(g.particles),
-                    accelerations: Cow::Owned(g.accelerations),
-                    loads: Cow::Owned(g.loads),
-                }))
+                Ok(Frame::Range {
+                    range,
+                    loads,
+                    comm: domain.comm(),
+                })
             }
         }
     }
