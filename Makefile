@@ -67,10 +67,11 @@ test: venv apt-deps node-deps
 	$(MAKE) --no-print-directory mpi-test
 
 # The frame stages as Slurm job steps (pipelines/slurm.md), on a Slurm started on this machine
-# alone for the test and stopped after it (tools/slurm_local.sh): the same bytes as plain make.
-# About 15 s; part of `make test`.
-slurm-test: build apt-deps
-	tools/slurm_local.sh target/release
+# alone for the test and stopped after it (tools/slurm_local.sh): the same bytes as plain make;
+# then the batch script's simulation on 2 MPI ranks in the allocation: the one-process frames.
+# About 25 s after the builds; part of `make test`.
+slurm-test: build mpi-build apt-deps
+	tools/slurm_local.sh target/release $(MPI_TARGET)/release
 
 # What CI would complain about: formatting, lints, then the tests.
 check:
@@ -172,8 +173,9 @@ bench-splashsurf: $(SPLASHSURF)
 # 2-core AMD EPYC (2 084 s, of which lobovsky 483 s and the city flood at four spacings 483 s),
 # plus the first build of splashsurf. Run it on an otherwise idle machine, since its wall times
 # are published.
-report: build venv $(SPLASHSURF)
-	FLOODSPH_SPLASHSURF=$(SPLASHSURF) $(CARGO) run --release --example report -- --out docs
+report: build venv $(SPLASHSURF) mpi-build
+	FLOODSPH_SPLASHSURF=$(SPLASHSURF) FLOODSPH_MPI_SIMULATE=$(MPI_TARGET)/release/simulate \
+		$(CARGO) run --release --example report -- --out docs
 	$(PYTHON) tools/report_plots.py docs/report/figures.json
 
 # The same cases at CI size (out/report-quick.md, out/report-quick/): run by `make test`, so that

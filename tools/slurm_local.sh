@@ -9,11 +9,16 @@
 # plain `make` gives from the same frames, and that the steps ran under slurmd. Stops the daemons
 # it started, whatever happens.
 #
-# Usage: tools/slurm_local.sh BIN_DIR   (BIN_DIR: the release binaries, e.g. target/release)
+# With MPI_BIN_DIR (the `mpi` feature's binaries, e.g. target/mpi/release), it also runs the
+# simulation of the batch script on MPI ranks (`SIM_RUN=mpirun`, one rank per task of the
+# allocation) and checks that its frames are the bytes of the one-process run.
+#
+# Usage: tools/slurm_local.sh BIN_DIR [MPI_BIN_DIR]   (BIN_DIR: the release binaries)
 # Exit 0 when all holds, 1 otherwise (with what failed on stderr).
 set -euo pipefail
 
-bin=$(realpath "${1:?usage: tools/slurm_local.sh BIN_DIR}")
+bin=$(realpath "${1:?usage: tools/slurm_local.sh BIN_DIR [MPI_BIN_DIR]}")
+mpi_bin=${2:+$(realpath "$2")}
 repo=$(realpath "$(dirname "$0")/..")
 data=$repo/tests/data/scenes
 work=$(mktemp -d /tmp/floodsph-slurm.XXXXXX)
@@ -125,4 +130,19 @@ for stage in surfaces dae; do
   done
   [ -f "slurm/$stage/.complete" ] || fail "slurm/$stage not stamped complete"
 done
-echo "slurm-test: $frames frames as $steps job steps in one sbatch allocation on localhost ($cpus CPUs, $wall s): every surface and document the same bytes as plain make"
+mpi=""
+if [ -n "$mpi_bin" ]; then
+  # The simulation of the batch script on the allocation's tasks, one MPI rank each (Open MPI
+  # refuses root without the two variables, which sbatch passes on with the environment).
+  OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 RAYON_NUM_THREADS=1 \
+    sbatch --wait --quiet -N 1 --ntasks=2 --cpus-per-task=1 -o "$work/mpi.log" \
+    "$repo/pipelines/frames.sbatch" "$repo/pipelines/scene.mk" "BIN=$mpi_bin" SIM_RUN=mpirun \
+    SCENE=tank_dam.toml MESH=small_tank.obj GRID_PARAMS=grid.mk OUT=mpi frames \
+    || fail "the MPI batch job failed: $(tail -n 5 "$work/mpi.log")"
+  grep -q "2 ranks (slabs" "$work/mpi.log" || fail "the batch simulation did not run on 2 ranks: $(tail -n 3 "$work/mpi.log")"
+  for f in local/frames/frame_*.parquet; do
+    cmp -s "$f" "mpi/frames/$(basename "$f")" || fail "mpi/frames/$(basename "$f") differs from the one-process run's"
+  done
+  mpi="; the batch simulation on 2 MPI ranks (mpirun in the allocation) wrote the one-process frames"
+fi
+echo "slurm-test: $frames frames as $steps job steps in one sbatch allocation on localhost ($cpus CPUs, $wall s): every surface and document the same bytes as plain make$mpi"

@@ -17,6 +17,7 @@ mod collision_methods;
 mod dam_break;
 mod default_scene;
 mod distance_grid;
+mod distributed;
 mod equation_of_state;
 /// Least-squares lines, shared with tests/simulate_physics.rs.
 #[path = "../../benches/common/fit.rs"]
@@ -69,6 +70,7 @@ const CASES: &[Case] = &[
     ("collision_methods", collision_methods::run),
     ("neighbour_search", neighbour_search::run),
     ("scaling", scaling::run),
+    ("distributed", distributed::run),
     ("distance_grid", distance_grid::run),
     ("surface", surface::run),
 ];

@@ -23,16 +23,18 @@ use floodsph::solver::Solver;
 use std::time::Instant;
 
 /// One point of the curve.
-struct Point {
-    particles: usize,
+pub struct Point {
+    pub particles: usize,
     spacing: f64,
     steps: usize,
-    seconds_per_step: f64,
+    pub seconds_per_step: f64,
     mean_neighbours: f64,
     simulated: f64,
 }
 
-fn measure(ctx: &Context, target: f64, steps: usize) -> Result<Point, String> {
+/// The dam break at about `target` particles, `steps` steps timed after a warm-up: the point
+/// and the particles after the steps.
+pub fn measure(ctx: &Context, target: f64, steps: usize) -> Result<(Point, Particles), String> {
     let run = DamBreakRun::new(target, steps as u32);
     let cuboid = &TABLE1[0];
     let scene = scene_runs::scene(&ctx.repo, cuboid.scene, &run.edits())?;
@@ -74,14 +76,15 @@ fn measure(ctx: &Context, target: f64, steps: usize) -> Result<Point, String> {
         }
     }
     seconds.sort_by(f64::total_cmp);
-    Ok(Point {
+    let point = Point {
         particles: particles.len(),
         spacing: run.spacing,
         steps,
         seconds_per_step: seconds[seconds.len() / 2],
         mean_neighbours: neighbours,
         simulated,
-    })
+    };
+    Ok((point, particles))
 }
 
 pub fn run(ctx: &Context) -> Result<Section, String> {
@@ -92,7 +95,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     );
     let mut points = Vec::new();
     for (target, steps) in set {
-        points.push(measure(ctx, target, steps)?);
+        points.push(measure(ctx, target, steps)?.0);
     }
     let fit: Vec<(f64, f64)> = points
         .iter()
