@@ -726,7 +726,13 @@ impl Solver {
             quotients: &self.quotients,
             correction: None,
         };
-        muller2003::accelerations(&self.params, &self.kernels, &state, &mut self.acceleration);
+        muller2003::accelerations(
+            &self.params,
+            &self.kernels,
+            &state,
+            &mut self.acceleration,
+            None,
+        );
         match walls {
             Some(walls) => crate::walls::add_forces(
                 &mut self.walls,

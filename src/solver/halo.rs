@@ -3,8 +3,9 @@
 //! copies (ghosts) go.
 //!
 //! The step is the solver's own (`mod.rs`); the halo's exchange runs after the drift, and the
-//! ghosts are dropped after the force pass (summation density) or after the next step's
-//! density drift (continuity), which needs their mid-step velocities. What it does not do:
+//! ghosts are dropped after the force pass (summation density: the pass then computes no
+//! acceleration for them, which took 2-3 % of a rank's time at 2 ranks) or after the next
+//! step's density drift (continuity), which needs their mid-step velocities. What it does not do:
 //! DFSPH (its solves would need exchanges within the step) or any search other than the cell
 //! index (only it orders a cell's particles by id, which makes a rank's sums one process's).
 

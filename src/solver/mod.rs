@@ -522,7 +522,16 @@ impl Solver {
                 .then_some(&self.corrections[..]),
             ..state
         };
-        muller2003::accelerations(&self.params, &self.kernels, &state, &mut self.acceleration);
+        // A rank's ghosts need no forces with the summation density (they go after this
+        // pass); with the continuity density their kick feeds the next density drift.
+        let only = (slab.is_some() && !continuity).then_some(&self.owned[..]);
+        muller2003::accelerations(
+            &self.params,
+            &self.kernels,
+            &state,
+            &mut self.acceleration,
+            only,
+        );
         match walls {
             Some(walls) => {
                 let fluid = crate::walls::FluidState {

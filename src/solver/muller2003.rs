@@ -178,12 +178,14 @@ pub(crate) fn gradient_corrections(
     });
 }
 
-/// Eq 10 into `acceleration`.
+/// Eq 10 into `acceleration`; with `only`, of the particles it marks (zero for the others:
+/// a rank's ghosts, whose forces it never uses).
 pub(crate) fn accelerations(
     params: &FluidParameters,
     kernels: &Kernels,
     state: &State,
     acceleration: &mut [Vec3],
+    only: Option<&[bool]>,
 ) {
     let h = params.support_radius;
     let terms = ForceTerms {
@@ -207,10 +209,13 @@ pub(crate) fn accelerations(
         (true, false) => acceleration_of::<true, false>,
         (true, true) => acceleration_of::<true, true>,
     };
-    acceleration
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(i, a)| *a = row(&terms, state, i));
+    acceleration.par_iter_mut().enumerate().for_each(|(i, a)| {
+        *a = if only.is_none_or(|marked| marked[i]) {
+            row(&terms, state, i)
+        } else {
+            Vec3::zeros()
+        }
+    });
 }
 
 /// The continuity equation with density diffusion (see [`FluidParameters::density_diffusion`])
@@ -430,7 +435,7 @@ mod tests {
             quotients: &quotients,
             correction: None,
         };
-        accelerations(&params, &kernels, &state, &mut acceleration);
+        accelerations(&params, &kernels, &state, &mut acceleration, None);
         let centre = 7 + n * (7 + n * 7);
         // On a lattice the force is −G/ρ0 times the lattice moment M = s³ Σ_j z_j² |∇W(r_j)|/r_j
         // of the spiky gradient, which the integral makes 1; summed independently (by hand, in
