@@ -193,7 +193,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         .collect();
     let mut section = Section::new("Distributed simulate: cost model and prediction");
     section.text(format!(
-        "The model of [scaling.md](../scaling.md): a step of rank r costs t_p (n_r + g_r) / \
+        "The model of [scaling.md](scaling.md): a step of rank r costs t_p (n_r + g_r) / \
          threads + messages × latency + bytes / bandwidth + waiting. Measured here: t_p = {} µs \
          (the dam break of the scaling case at {n} particles, median of {steps} steps on one \
          thread), and the halo copies g that slabs along the domain's longest axis give it \

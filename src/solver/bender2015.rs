@@ -113,7 +113,12 @@
 //! quickly because the expanded column is mostly below ρ0). Without gravity the column is
 //! quiet (0.014 m/s rms from the initial lattice's 0.4 % wall compression). What is left: the
 //! cubic spline throughout with a wall pseudo-particle made for it (this one's density profile
-//! is the spiky kernel's), and a faster solve (the 61 iterations), then the churn.
+//! is the spiky kernel's), and a faster solve (the 61 iterations), then the churn. The same
+//! reference, measured since: damped to 0.02 m/s rms over 0.6 s and released, the column is
+//! back at 0.05-0.09 m/s within 0.2 s (max dt 1, 2.5 and 5 ms alike), its layer pressures +5-10
+//! % over `ρ g (H − z)`: SPlisHSPlasH's one-sided solves do not hold a still column still; and
+//! the volume map's own density and gradient (exact integrals) blow the column up with either
+//! kernel.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
