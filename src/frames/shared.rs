@@ -21,7 +21,7 @@
 //! no page index, whose offsets sit in pages of their own: `writer::encoding`).
 //!
 //! What it needs: the output directory on a file system that every rank sees (an MPI job's
-//! working directory normally is). What it does not do: MPI-IO (rsmpi has no bindings for it);
+//! working directory normally is). What it does not do: MPI-IO (collective file views);
 //! the pieces are plain positioned writes.
 
 use std::fs::{File, OpenOptions};
