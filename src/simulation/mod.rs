@@ -411,14 +411,16 @@ pub fn run_on(
                       loads: &mut Option<LoadRecorder>| {
         let result = (|| {
             let objects = collider.walls().map_or(0, |w| w.object_count());
+            let root = share.is_root();
             let frame = share.frame(particles, solver, objects)?;
             if let (Some(recorder), Some(on_model)) = (loads.as_mut(), frame.loads()) {
                 recorder.record(clock.frame, clock.time, on_model);
             }
             // The histories travel in rank 0's part of the checkpoint.
-            let histories = match (&frame, loads.as_ref()) {
-                (Frame::Range { loads: None, .. }, _) => (&[][..], &[][..]),
-                (_, loads) => (gauges.rows(), loads.map_or(&[][..], |l| l.rows())),
+            let histories = if root {
+                (gauges.rows(), loads.as_ref().map_or(&[][..], |l| l.rows()))
+            } else {
+                (&[][..], &[][..])
             };
             let warm_start = solver.warm_start();
             match &frame {
