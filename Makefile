@@ -74,7 +74,7 @@ slurm-test: build mpi-build apt-deps
 	tools/slurm_local.sh target/release $(MPI_TARGET)/release
 
 # What CI would complain about: formatting, lints, then the tests.
-check:
+check: apt-deps
 	$(CARGO) fmt --check
 	$(CARGO) clippy --release --all-targets -- -D warnings
 	$(CARGO) clippy --release --all-targets --features mpi --target-dir $(MPI_TARGET) -- -D warnings

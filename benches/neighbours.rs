@@ -4,11 +4,15 @@
 //!    cube of side 2 to 15; the time of each neighbour search (build + lists, median of several
 //!    runs) and the pair ratio (candidate pairs in the 27 cells around each particle / N², as
 //!    in the paper, and the neighbour pairs / N²).
-//! 2. Throughput of the whole solver step on a dam break (cell indexing): particle-steps per
+//! 2. The cell-index search alone on a solver's particles: a million random particles at 8 per
+//!    cell (33 neighbours), put in the search's cell order once and then moved by up to
+//!    0.01 h, as a step finds them; median time of a search and particles per second.
+//! 3. Throughput of the whole solver step on a dam break (cell indexing): particle-steps per
 //!    second at 10 k and 100 k particles (1 M with `FLOODSPH_BENCH_MILLION=1`), with the mean
 //!    neighbour count.
 //!
-//! Run: `cargo bench --bench neighbours` (set `RAYON_NUM_THREADS` to pin the thread count).
+//! Run: `cargo bench --bench neighbours` (set `RAYON_NUM_THREADS` to pin the thread count;
+//! `FLOODSPH_BENCH_ONLY=fig2`, `search` or `dam-break` runs that section alone).
 
 use floodsph::collision::{Collider, CollisionStats};
 use floodsph::geometry::Vec3;
@@ -186,15 +190,60 @@ fn dam_break(target: usize) {
     );
 }
 
+/// Section 2 of the module doc; a smoke run searches 20 000 particles once.
+fn search_in_cell_order(smoke: bool) {
+    use floodsph::neighbours::NeighbourSearch;
+    let (count, runs) = if smoke { (20_000, 1) } else { (1_000_000, 21) };
+    // 8 particles per unit cell (h = 1): (4/3)π·8 ≈ 33.5 neighbours, as at h = 2 s.
+    let side = (count as f64 / 8.0).cbrt();
+    let mut points = fig2::random_points(count, side, 50);
+    let (min, max) = (Vec3::zeros(), Vec3::repeat(side));
+    let mut search = NeighbourSearch::new(NeighbourMethod::CellIndex, 1.0, min, max)
+        .expect("the bench's domain fits the key budget");
+    search.reserve(count).expect("the bench's particles fit");
+    search.build(&points).expect("a search");
+    if let Some(order) = search.order() {
+        points = order.iter().map(|&i| points[i as usize]).collect();
+    }
+    let nudges = fig2::random_points(count, 0.02, 51);
+    for (point, nudge) in points.iter_mut().zip(&nudges) {
+        *point += nudge - Vec3::repeat(0.01);
+    }
+    let mut samples = Vec::new();
+    for _ in 0..runs {
+        let start = Instant::now();
+        let lists = search.build(&points).expect("a search");
+        std::hint::black_box(lists.pair_count());
+        samples.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    samples.sort_by(f64::total_cmp);
+    let median = samples[samples.len() / 2];
+    let lists = search.lists();
+    println!(
+        "Cell-index search, {count} particles in cell order moved by up to 0.01 h: \
+         median {median:.1} ms (min {:.1}) of {runs}, {:.2} M particles/s, \
+         {:.1} neighbours and {:.1} candidates per particle",
+        samples[0],
+        count as f64 / median / 1e3,
+        lists.pair_count() as f64 / count as f64,
+        lists.candidate_count() as f64 / count as f64,
+    );
+}
+
 fn main() {
     println!("threads: {}", rayon::current_num_threads());
     let smoke = !std::env::args().any(|a| a == "--bench");
     let only = std::env::var("FLOODSPH_BENCH_ONLY").unwrap_or_default();
-    if only != "dam-break" {
+    let runs = |section: &str| only.is_empty() || only == section;
+    if runs("fig2") {
         figure_2(smoke);
         println!();
     }
-    if only == "fig2" {
+    if runs("search") {
+        search_in_cell_order(smoke);
+        println!();
+    }
+    if !runs("dam-break") {
         return;
     }
     println!("Dam break (cell-index, h = 2 s, Tait c = 30 m/s, adaptive dt), timed after 10 steps");

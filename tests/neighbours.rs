@@ -112,6 +112,63 @@ fn all_methods_agree_on_clustered_points() {
 }
 
 #[test]
+fn all_methods_agree_on_pairs_at_the_support_radius() {
+    // Pairs a hair inside and outside h (relative 1e-12 to 1e-5, along axes and diagonals),
+    // far from the origin, where an f32 coordinate would be off by up to 6e-3 h: the cell-index method
+    // tests in f32 from a cell's own particle and decides pairs within 1e-4 of h² exactly,
+    // so it must keep exactly the pairs the f64 reference keeps.
+    let h = 0.02;
+    let far = Vec3::new(1.0e3, 2.0e3, 3.0e2);
+    let mut points = Vec::new();
+    let directions = [
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, 1.0, 1.0).normalize(),
+        Vec3::new(1.0, -2.0, 0.5).normalize(),
+    ];
+    for (k, relative) in [-1e-5, -1e-7, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-7, 1e-5]
+        .into_iter()
+        .enumerate()
+    {
+        for (d, direction) in directions.iter().enumerate() {
+            let at = far + Vec3::new(5.0 * h * k as f64, 5.0 * h * d as f64, 0.37 * h);
+            points.push(at);
+            points.push(at + direction * (h * (1.0 + relative)));
+        }
+    }
+    let (min, max) = (far - Vec3::repeat(h), far + Vec3::repeat(60.0 * h));
+    let pairs = assert_all_agree(h, min, max, &points);
+    // The four shortest offsets of each direction are within h for certain, the rest decided
+    // by rounding: most, not all, of the 45 pairs are kept.
+    assert!(pairs >= 2 * 20, "too few pairs kept: {pairs}");
+}
+
+#[test]
+fn all_methods_agree_on_a_lattice_at_half_the_support_radius() {
+    // The bundled dam break's start: a lattice of spacing h/2 from the origin, in a domain whose
+    // cell faces fall on lattice planes. Pairs two spacings apart along an axis are at h up to
+    // rounding, and f64 puts some of them a hair inside (|x − y|² = h²(1 − 4e-16)): every method
+    // must keep exactly those. (A former cell-index search skipped a row of cells whose face it
+    // computed to be h away and lost them.)
+    let (h, spacing) = (0.04, 0.02);
+    let mut points = Vec::new();
+    for k in 0..10 {
+        for j in 0..8 {
+            for i in 0..8 {
+                let at = |n: usize| (n as f64 + 0.5) * spacing;
+                points.push(Vec3::new(at(i), at(j), at(k)));
+            }
+        }
+    }
+    let (min, max) = (Vec3::repeat(-0.05), Vec3::new(0.35, 0.35, 0.45));
+    let pairs = assert_all_agree(h, min, max, &points);
+    // Without the ties each interior particle has 6 + 12 + 8 = 26 neighbours closer than h
+    // (offsets of one spacing, √2 and √3 spacings): more than 20 per particle on average.
+    assert!(pairs > 20 * points.len(), "too few pairs: {pairs}");
+}
+
+#[test]
 fn cell_index_order_sorts_by_cell() {
     let mut random = Random(3);
     let (min, max) = (Vec3::zeros(), Vec3::repeat(4.0));

@@ -30,9 +30,14 @@ impl Random {
 
 /// The random particles of cube side `side` (seeded by the side).
 pub fn points(side: u32) -> Vec<Vec3> {
-    let mut random = Random(side as u64);
-    (0..PARTICLES)
-        .map(|_| Vec3::new(random.next(), random.next(), random.next()) * side as f64)
+    random_points(PARTICLES, side as f64, side as u64)
+}
+
+/// `count` uniformly random particles in the cube `[0, side]³`, from the stream `seed`.
+pub fn random_points(count: usize, side: f64, seed: u64) -> Vec<Vec3> {
+    let mut random = Random(seed);
+    (0..count)
+        .map(|_| Vec3::new(random.next(), random.next(), random.next()) * side)
         .collect()
 }
 

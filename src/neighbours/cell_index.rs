@@ -17,15 +17,24 @@
 //! cells and then by walking forward (the binary search per cell and row cost a quarter of a
 //! Fig 2 search at side 15).
 //!
-//! Each particle scans its 9 rows on its own (the whole stencil: every pair is tested from both
-//! sides), skipping a corner row whose nearest edge is farther than `h`, in parallel chunks; the
-//! rows come in ascending order, so its list is ascending without a sort. The test runs four
-//! candidates at a time in SIMD lanes over the sorted positions stored one array per axis
-//! (`write_within_lanes`). Measured on Fig 2's 15 000 random particles (2 threads, the two
-//! builds run in turn, median of 1 000 searches): against the former half stencil (each pair
-//! tested once, then a sequential transpose for the earlier neighbours), 91 ms against 347 ms
-//! at side 2 and 2.1-2.2 ms against 2.8-3.2 ms at side 15; the transpose's two extra half
-//! lists are gone as well (a 107 200-particle dam break peaks at 83 MB instead of 103 MB).
+//! Each cell's 9 rows are copied once into a per-thread [`Gathered`] stencil (coordinates in
+//! f32, relative to the cell's first particle), and each particle of the cell tests all of it
+//! (the whole stencil: every pair is tested from both sides), 8 candidates at a time in SIMD
+//! lanes, branch-free. The f32 test decides only the clear cases: a pair within a relative
+//! `F32_MARGIN` of `h²` is decided again in f64 on the sorted positions, so the lists are
+//! exactly those of the f64 test `|x_i − x_j|² < h²` (a test places pairs at `h(1 ± 1e-12)`).
+//! The rows come in ascending order, so a list is ascending without a sort.
+//!
+//! The sort: the radix sort below `PARALLEL_SORT_MIN` keys, rayon's parallel sort above it
+//! (the keys are unique, so both give the same order); ordering, the gather of the sorted
+//! positions, the cell list and each particle's cell are parallel passes.
+//!
+//! Measured (2 threads, in process, the former per-row scan and this one run in turn): Fig 2's
+//! 15 000 random particles at side 15, median 2.1 ms → 1.45-1.55 ms; one million particles in
+//! cell order (jittered, 33 neighbours each) 137 ms → 108 ms, 7.3 → 9.2 M particles/s. The
+//! per-row scan tested 11 % fewer candidates (it skipped far corner rows) but its ragged row
+//! ends were mispredicted branches that cost more than the tests saved. At a million particles
+//! the fill is 85 % of the time, the sort 10 %.
 //!
 //! What it does not do: move the caller's particles. It keeps a sorted copy of the positions;
 //! the solver applies [`CellIndex::order`] to its particles (`Particles::permute`), after which
@@ -33,9 +42,7 @@
 //! identity.
 
 use super::radix_sort::RadixSorter;
-use super::{
-    bits_above, write_within_lanes, CellGrid, NeighbourError, NeighbourLists, LANE_PADDING,
-};
+use super::{bits_above, CellGrid, NeighbourError, NeighbourLists};
 use crate::geometry::Vec3;
 use crate::particles::ParticleId;
 use rayon::prelude::*;
@@ -46,12 +53,178 @@ const ROWS: usize = 9;
 /// Non-empty cells per parallel task of [`CellIndex::neighbour_rows`].
 const ROW_CHUNK: usize = 512;
 
+/// Keys from which the parallel sort is used rather than the radix sort (see
+/// [`CellIndex::sort`]).
+const PARALLEL_SORT_MIN: usize = 1 << 16;
+
+/// Particles per parallel task of the cell of each particle.
+const CELL_OF_CHUNK: usize = 1 << 14;
+
 /// The row of the cell itself, `(dj, dk) = (0, 0)`.
 const OWN_ROW: usize = 4;
 
 /// 9 contiguous particle ranges `(start, end)` of the sorted order: a cell's 27 neighbour
 /// cells as rows of cells `(i−1..=i+1, j + dj, k + dk)` (see [`CellIndex::neighbour_rows`]).
 type CellRows = [(u32, u32); ROWS];
+
+/// The candidates of one cell's 27 neighbour cells, copied out of the sorted positions into
+/// contiguous arrays: every particle of the cell then runs one branch-free lane loop over the
+/// same candidates, instead of one loop per row with its own ragged end (measured on Fig 2 at
+/// side 15: the rows' loop ends and the skipped corner rows were mispredicted branches that
+/// cost more than the pair tests). A cell holds a handful of particles and its candidates
+/// cost about one particle's test to copy. One per worker thread, grown to the largest stencil
+/// met and then reused: the hot loop allocates nothing.
+#[derive(Default)]
+struct Gathered {
+    /// The non-empty cell gathered (`u32::MAX`: none yet).
+    cell: u32,
+    /// Sorted index `p` of a particle of the cell is at `p + own_shift` in the arrays.
+    own_shift: isize,
+    /// Where the f32 coordinates are measured from: the cell's first particle.
+    origin: Vec3,
+    /// The candidates' positions from `origin` in f32, one array per axis, padded to a whole
+    /// [`WORD`]: within `2√3 h` of it, so a coordinate is rounded by at most `2.1e-7 h`.
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+    /// The sorted index of each candidate (ascending).
+    index: Vec<u32>,
+    /// As many as the candidates: one particle's neighbours, before they are copied to its
+    /// list (a slot for every candidate keeps the exact test's write branch-free).
+    slots: Vec<u32>,
+}
+
+/// Candidates whose test bits fill one `u64`: 8 blocks of [`LANES`].
+const WORD: usize = 64;
+
+/// f32 lanes of one test (`wide::f32x8`).
+const LANES: usize = 8;
+
+/// The f32 test is sure of a pair with `|x − y|² < (1 − F32_MARGIN) h²` (in) or not below
+/// `(1 + F32_MARGIN) h²` (out): the f32 distance² of a pair near `h` is off by at most about
+/// `3e-6 h²` (the coordinates' rounding above, through `2 |d| δ`, and the sum's), thirty
+/// times below the margin. The pairs between (one in a few thousand) are tested exactly, in
+/// f64.
+const F32_MARGIN: f64 = 1e-4;
+
+impl Gathered {
+    fn load(&mut self, cell: u32, rows: &CellRows, (xs, ys, zs): (&[f64], &[f64], &[f64])) {
+        self.cell = cell;
+        let (own, _) = rows[OWN_ROW];
+        self.origin = Vec3::new(xs[own as usize], ys[own as usize], zs[own as usize]);
+        let total: usize = rows
+            .iter()
+            .map(|&(start, end)| (end - start) as usize)
+            .sum();
+        let padded = total.next_multiple_of(WORD);
+        // Far from any particle: the lanes past the last candidate never pass the test.
+        for axis in [&mut self.xs, &mut self.ys, &mut self.zs] {
+            axis.clear();
+            axis.resize(padded, f32::INFINITY);
+        }
+        self.index.resize(total, 0);
+        if self.slots.len() < total {
+            self.slots.resize(total, 0);
+        }
+        let o = self.origin;
+        let mut at = 0;
+        for (r, &(start, end)) in rows.iter().enumerate() {
+            if r == OWN_ROW {
+                self.own_shift = at as isize - start as isize;
+            }
+            let (a, b) = (start as usize, end as usize);
+            let to = at..at + (b - a);
+            let source = xs[a..b]
+                .iter()
+                .zip(&ys[a..b])
+                .zip(&zs[a..b])
+                .zip(start..end);
+            let target = self.xs[to.clone()].iter_mut().zip(&mut self.ys[to.clone()]);
+            let target = target
+                .zip(&mut self.zs[to.clone()])
+                .zip(&mut self.index[to]);
+            for ((((tx, ty), tz), ti), (((x, y), z), q)) in target.zip(source) {
+                *tx = (x - o.x) as f32;
+                *ty = (y - o.y) as f32;
+                *tz = (z - o.z) as f32;
+                *ti = q;
+            }
+            at += b - a;
+        }
+    }
+
+    /// Writes to the front of `slots` (as long as the candidates) the sorted indices of the
+    /// candidates closer than `h` to the cell's particle `p` (`|x_p − y_q|² < h²`, `h2` = h²),
+    /// ascending, `p` itself left out, and returns how many.
+    /// Eight candidates at a time in f32 SIMD lanes (`wide::f32x8`) with the margin of
+    /// [`F32_MARGIN`], their test bits gathered 64 to a word; the set bits are then read off
+    /// and tested exactly, as the other methods do (`(dx² + dy²) + dz²` in f64, nalgebra's
+    /// `norm_squared`, on the sorted f64 positions), so all keep the same pairs. The lane loop
+    /// has no data-dependent branch (one candidate in six is a neighbour: a branch would
+    /// mispredict often) and the read-off one per word.
+    #[inline(always)]
+    fn push_neighbours(
+        &self,
+        p: usize,
+        (xs, ys, zs): (&[f64], &[f64], &[f64]),
+        h2: f64,
+        slots: &mut [u32],
+    ) -> usize {
+        use wide::f32x8;
+        let mut written = 0;
+        let x = Vec3::new(xs[p], ys[p], zs[p]);
+        let from = x - self.origin;
+        let (px, py, pz) = (
+            f32x8::splat(from.x as f32),
+            f32x8::splat(from.y as f32),
+            f32x8::splat(from.z as f32),
+        );
+        let inside = f32x8::splat((h2 * (1.0 - F32_MARGIN)) as f32);
+        let outside = f32x8::splat((h2 * (1.0 + F32_MARGIN)) as f32);
+        let own = p.wrapping_add_signed(self.own_shift);
+        let words = self.xs.chunks_exact(WORD).zip(self.ys.chunks_exact(WORD));
+        for (w, ((wx, wy), wz)) in words.zip(self.zs.chunks_exact(WORD)).enumerate() {
+            // Per candidate, a bit in `sure` if the f32 distance puts it surely within h, in
+            // `maybe` if it may be.
+            let (mut sure, mut maybe) = (0u64, 0u64);
+            let blocks = wx.chunks_exact(LANES).zip(wy.chunks_exact(LANES));
+            for (b, ((bx, by), bz)) in blocks.zip(wz.chunks_exact(LANES)).enumerate() {
+                let lanes =
+                    |v: &[f32]| f32x8::new([v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]]);
+                let (dx, dy, dz) = (px - lanes(bx), py - lanes(by), pz - lanes(bz));
+                let d2 = dx * dx + dy * dy + dz * dz;
+                sure |= (d2.simd_lt(inside).to_bitmask() as u64 & 255) << (8 * b);
+                maybe |= (d2.simd_lt(outside).to_bitmask() as u64 & 255) << (8 * b);
+            }
+            let base = w * WORD;
+            // Branch-free: the particle's own bit cleared when it is in this word.
+            let lane = own.wrapping_sub(base);
+            let own_bit = ((lane < WORD) as u64) << (lane % WORD);
+            let mut bits = sure & !own_bit;
+            // The few within the margin of h: the exact test, in f64.
+            let mut doubtful = maybe & !sure & !own_bit;
+            while doubtful != 0 {
+                let bit = doubtful & doubtful.wrapping_neg();
+                let q = self.index[base + bit.trailing_zeros() as usize] as usize;
+                let y = Vec3::new(xs[q], ys[q], zs[q]);
+                if (x - y).norm_squared() < h2 {
+                    bits |= bit;
+                }
+                doubtful &= doubtful - 1;
+            }
+            while bits != 0 {
+                slots[written] = self.index[base + bits.trailing_zeros() as usize];
+                written += 1;
+                bits &= bits - 1;
+            }
+        }
+        written
+    }
+}
+
+thread_local! {
+    static GATHERED: std::cell::RefCell<Gathered> = std::cell::RefCell::new(Gathered::default());
+}
 
 pub(crate) struct CellIndex {
     grid: CellGrid,
@@ -64,8 +237,7 @@ pub(crate) struct CellIndex {
     sorter: RadixSorter,
     order: Vec<u32>,
     identity: bool,
-    /// The positions in the sorted order, one array per axis (for the lanes of
-    /// [`write_within_lanes`]).
+    /// The positions in the sorted order, one array per axis (what [`Gathered`] copies).
     sorted_x: Vec<f64>,
     sorted_y: Vec<f64>,
     sorted_z: Vec<f64>,
@@ -158,7 +330,16 @@ impl CellIndex {
             .for_each(|(index, (key, x))| {
                 *key = index as u64 | this.code(this.grid.cell(x)) << shift;
             });
-        self.sorter.sort(&mut keys, shift + self.cell_bits());
+        // The keys are unique (the index is in them), so any sort gives the one ascending
+        // order. Measured (2 threads): on a step's nearly sorted keys (1 M particles moved by
+        // 0.02 h from cell order) rayon's parallel pattern-defeating quicksort takes 10.6 ms
+        // against the sequential radix sort's 21.2 ms; on Fig 2's 15 000 keys in random order
+        // the radix sort 0.16 ms against 0.24 ms.
+        if keys.len() < PARALLEL_SORT_MIN {
+            self.sorter.sort(&mut keys, shift + self.cell_bits());
+        } else {
+            keys.par_sort_unstable();
+        }
         if let Some(ids) = ids {
             order_cells_by(&mut keys, shift, ids);
         }
@@ -166,8 +347,12 @@ impl CellIndex {
 
         self.order.clear();
         self.order
-            .extend(self.keys.iter().map(|&k| (k & mask) as u32));
-        self.identity = self.order.iter().enumerate().all(|(i, &o)| i as u32 == o);
+            .par_extend(self.keys.par_iter().map(|&k| (k & mask) as u32));
+        self.identity = self
+            .order
+            .par_iter()
+            .enumerate()
+            .all(|(i, &o)| i as u32 == o);
     }
 
     /// The lists of `positions`; with `ids`, the particles of a cell are ordered by id
@@ -182,31 +367,48 @@ impl CellIndex {
         let n = positions.len();
         let shift = self.particle_bits;
 
-        let order = &self.order;
-        for (a, axis) in [&mut self.sorted_x, &mut self.sorted_y, &mut self.sorted_z]
-            .into_iter()
-            .enumerate()
-        {
-            axis.clear();
-            axis.extend(order.iter().map(|&o| positions[o as usize][a]));
-            // Far from any particle: the lanes past the last one never pass the test.
-            axis.extend([f64::INFINITY; LANE_PADDING]);
+        for axis in [&mut self.sorted_x, &mut self.sorted_y, &mut self.sorted_z] {
+            axis.resize(n, 0.0);
         }
+        let sorted = self.sorted_x.par_iter_mut().zip(&mut self.sorted_y);
+        sorted
+            .zip(&mut self.sorted_z)
+            .zip(&self.order)
+            .for_each(|(((x, y), z), &o)| {
+                let position = &positions[o as usize];
+                (*x, *y, *z) = (position.x, position.y, position.z);
+            });
 
         // Runs of equal cell code in the sorted keys are the non-empty cells.
-        self.cell_codes.clear();
+        let keys = &self.keys;
+        let starts_cell = |p: usize| p == 0 || keys[p] >> shift != keys[p - 1] >> shift;
         self.cell_start.clear();
-        self.cell_of.clear();
-        let mut previous = u64::MAX;
-        for (p, &key) in self.keys.iter().enumerate() {
-            let code = key >> shift;
-            if code != previous {
-                self.cell_codes.push(code);
-                self.cell_start.push(p as u32);
-                previous = code;
-            }
-            self.cell_of.push(self.cell_codes.len() as u32 - 1);
-        }
+        self.cell_start.par_extend(
+            (0..n)
+                .into_par_iter()
+                .filter(|&p| starts_cell(p))
+                .map(|p| p as u32),
+        );
+        self.cell_codes.clear();
+        self.cell_codes.par_extend(
+            self.cell_start
+                .par_iter()
+                .map(|&p| keys[p as usize] >> shift),
+        );
+        let cell_start = &self.cell_start;
+        self.cell_of.resize(n, 0);
+        self.cell_of
+            .par_chunks_mut(CELL_OF_CHUNK)
+            .enumerate()
+            .for_each(|(c, cells)| {
+                let first = c * CELL_OF_CHUNK;
+                // The cell of the chunk's first particle, then one more at each cell start.
+                let mut cell = cell_start.partition_point(|&s| (s as usize) < first) as u32;
+                for (p, out) in (first..).zip(cells) {
+                    cell += starts_cell(p) as u32;
+                    *out = cell - 1;
+                }
+            });
         self.cell_start.push(n as u32);
 
         self.cell_rows.resize(self.cell_codes.len(), [(0, 0); ROWS]);
@@ -221,52 +423,26 @@ impl CellIndex {
         let h2 = self.grid.support_radius_sq;
         let cell_of = &self.cell_of;
         let cell_rows = &self.cell_rows;
-        let grid = &self.grid;
-        let h = 1.0 / grid.inverse_cell;
-        // The whole stencil, each particle on its own: the 9 rows in ascending order, so the
-        // list comes out ascending; p itself is cut out of its own row.
-        lists.fill(n, |p, chunk| {
-            let x = Vec3::new(sorted.0[p], sorted.1[p], sorted.2[p]);
-            // Distances from x to the faces of its cell across y and z: a row (j ± 1, k ± 1)
-            // whose nearest edge is farther than h holds no neighbour.
-            let fy = (x.y - grid.origin.y) * grid.inverse_cell;
-            let fz = (x.z - grid.origin.z) * grid.inverse_cell;
-            let (ly, lz) = ((fy - fy.floor()) * h, (fz - fz.floor()) * h);
-            let gaps_y = [ly * ly, 0.0, (h - ly) * (h - ly)];
-            let gaps_z = [lz * lz, 0.0, (h - lz) * (h - lz)];
-            let rows = &cell_rows[cell_of[p] as usize];
-            // The ranges worth scanning, then one resize of the output for all their candidates.
-            let mut active = [(0u32, 0u32); ROWS + 1];
-            let (mut count, mut total) = (0, 0);
-            let p32 = p as u32;
-            for (r, &(start, end)) in rows.iter().enumerate() {
-                let (dj, dk) = (r % 3, r / 3);
-                if start >= end || gaps_z[dk] + gaps_y[dj] >= h2 {
-                    continue;
-                }
-                let pieces = if r == OWN_ROW {
-                    [(start, p32), (p32 + 1, end)]
-                } else {
-                    [(start, end), (end, end)]
-                };
-                for (a, b) in pieces {
-                    if a < b {
-                        active[count] = (a, b);
-                        count += 1;
-                        total += (b - a) as usize;
+        // The whole stencil, each particle on its own, against its cell's gathered candidates:
+        // the 9 rows in ascending order, so the list comes out ascending; p itself is left out.
+        lists.fill_chunks(n, |particles, chunk| {
+            GATHERED.with_borrow_mut(|gathered| {
+                gathered.cell = u32::MAX;
+                for p in particles {
+                    let cell = cell_of[p];
+                    if gathered.cell != cell {
+                        gathered.load(cell, &cell_rows[cell as usize], sorted);
                     }
+                    let candidates = gathered.index.len();
+                    chunk.candidates += candidates as u64;
+                    let mut slots = std::mem::take(&mut gathered.slots);
+                    let written = gathered.push_neighbours(p, sorted, h2, &mut slots);
+                    chunk.reserve(written);
+                    chunk.indices.extend_from_slice(&slots[..written]);
+                    gathered.slots = slots;
+                    chunk.close_row();
                 }
-            }
-            chunk.candidates += total as u64;
-            let base = chunk.indices.len();
-            chunk.reserve(total + LANE_PADDING);
-            chunk.indices.resize(base + total + LANE_PADDING, 0);
-            let mut written = 0;
-            for &range in &active[..count] {
-                written +=
-                    write_within_lanes(&x, sorted, range, h2, &mut chunk.indices[base + written..]);
-            }
-            chunk.indices.truncate(base + written);
+            })
         });
     }
 

@@ -35,6 +35,7 @@ use crate::geometry::Vec3;
 use crate::particles::ParticleId;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
 /// Particles per chunk of the neighbour lists (a power of two: the chunk of particle `i` is
 /// `i >> CHUNK_SHIFT`).
@@ -204,6 +205,19 @@ impl NeighbourLists {
     /// particle `i` onto `chunk.indices` (ascending) and adds its pair tests to
     /// `chunk.candidates`.
     fn fill(&mut self, n: usize, row: impl Fn(usize, &mut ListChunk) + Sync) {
+        self.fill_chunks(n, |particles, chunk| {
+            for i in particles {
+                row(i, chunk);
+                chunk.close_row();
+            }
+        });
+    }
+
+    /// [`fill`](Self::fill) a chunk at a time: `rows(particles, chunk)` pushes the neighbours
+    /// of each particle of the range in turn, closing its row ([`ListChunk::close_row`]), so
+    /// it can keep what consecutive particles share (the cell-index method's gathered
+    /// candidates of a cell).
+    fn fill_chunks(&mut self, n: usize, rows: impl Fn(Range<usize>, &mut ListChunk) + Sync) {
         self.len = n;
         let chunks = n.div_ceil(CHUNK);
         if self.chunks.len() < chunks {
@@ -214,10 +228,7 @@ impl NeighbourLists {
             .enumerate()
             .for_each(|(c, chunk)| {
                 chunk.clear();
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    row(i, chunk);
-                    chunk.close_row();
-                }
+                rows(c * CHUNK..((c + 1) * CHUNK).min(n), chunk);
             });
     }
 }
@@ -257,84 +268,9 @@ pub(crate) fn counting_sort(
     sorted_positions.extend(order.iter().map(|&p| positions[p as usize]));
 }
 
-/// For each 4-bit lane mask, the set lanes in ascending order (the rest padded with lane 0).
-const PACKED_LANES: [[u32; 4]; 16] = {
-    let mut table = [[0u32; 4]; 16];
-    let mut mask = 0;
-    while mask < 16 {
-        let (mut lane, mut count) = (0, 0);
-        while lane < 4 {
-            if mask & (1 << lane) != 0 {
-                table[mask][count] = lane as u32;
-                count += 1;
-            }
-            lane += 1;
-        }
-        mask += 1;
-    }
-    table
-};
-
-/// Writes to the front of `slots` the indices `q` in `start..end` of the candidates closer than
-/// `h` to `x` (`|x − y_q|² < h²`), ascending, and returns how many. The candidates are one array
-/// per axis, tested four at a time in SIMD lanes (`wide::f64x4`); the last block reads up to
-/// three entries past `end`, so the arrays need [`LANE_PADDING`] entries after the last
-/// particle, and `slots` as many entries as candidates plus [`LANE_PADDING`]. The distance is
-/// the same expression in the same order as the other methods' (`(dx² + dy²) + dz²` in f64,
-/// nalgebra's `norm_squared`), so all keep the same pairs. Branch-free: only one in six
-/// candidates of a cell search is a neighbour, so a branch would mispredict often.
-#[inline(always)]
-pub(crate) fn write_within_lanes(
-    x: &Vec3,
-    (xs, ys, zs): (&[f64], &[f64], &[f64]),
-    (start, end): (u32, u32),
-    h2: f64,
-    slots: &mut [u32],
-) -> usize {
-    use wide::f64x4;
-    let (start, end) = (start as usize, end as usize);
-    let (px, py, pz) = (f64x4::splat(x.x), f64x4::splat(x.y), f64x4::splat(x.z));
-    let limit = f64x4::splat(h2);
-    // The lanes of candidates q..q + 4 closer than h, as bits.
-    let within = |q: usize| {
-        let lanes = |v: &[f64]| {
-            let v = &v[q..q + 4];
-            f64x4::new([v[0], v[1], v[2], v[3]])
-        };
-        let (dx, dy, dz) = (px - lanes(xs), py - lanes(ys), pz - lanes(zs));
-        (dx * dx + dy * dy + dz * dz).simd_lt(limit).to_bitmask() as usize & 15
-    };
-    let mut written = 0;
-    // The lanes in the mask, packed to the front: one 4-wide store, then the cursor moves by
-    // their count (written ≤ q − start: the store stays within the padded slots).
-    let mut pack = |q: usize, mask: usize| {
-        let base = q as u32;
-        let packed = PACKED_LANES[mask];
-        slots[written..written + 4].copy_from_slice(&[
-            base + packed[0],
-            base + packed[1],
-            base + packed[2],
-            base + packed[3],
-        ]);
-        written += mask.count_ones() as usize;
-    };
-    let mut q = start;
-    while q + 4 <= end {
-        pack(q, within(q));
-        q += 4;
-    }
-    if q < end {
-        pack(q, within(q) & ((1 << (end - q)) - 1));
-    }
-    written
-}
-
-/// Entries after the last particle that [`write_within_lanes`] may read (and slots it may
-/// write past its last candidate).
-pub(crate) const LANE_PADDING: usize = 3;
-
 /// Appends to `out` the `ids[q]` of the `candidates[q]` closer than `h` to `x`, except
-/// `exclude` (in candidate order: the caller sorts). Branch-free like [`write_within`].
+/// `exclude` (in candidate order: the caller sorts). Branch-free: only one in six candidates
+/// of a cell search is a neighbour, so a branch would mispredict often.
 #[inline(always)]
 pub(crate) fn push_within_mapped(
     x: &Vec3,
