@@ -264,6 +264,10 @@ pub fn build(
         mesh_hash: mesh.hash(),
         mesh,
         normals,
+        brick_lookup: super::BrickLookup::new(
+            &brick_keys,
+            super::total_bricks(dims).unwrap_or(u64::MAX),
+        ),
         brick_keys,
         cell_start,
         candidates,

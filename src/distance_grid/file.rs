@@ -327,6 +327,7 @@ impl DistanceGrid {
             mesh,
             mesh_hash,
             normals: Pseudonormals { face, edge, vertex },
+            brick_lookup: super::BrickLookup::new(&brick_keys, total_bricks),
             brick_keys,
             cell_start,
             candidates,

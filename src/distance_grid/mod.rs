@@ -176,6 +176,8 @@ pub struct DistanceGrid {
     normals: Pseudonormals,
     /// Keys `(bz · nby + by) · nbx + bx` of the stored bricks, ascending.
     brick_keys: Vec<u64>,
+    /// Finds a brick's key among them (derived, not stored in the file).
+    brick_lookup: BrickLookup,
     /// `BRICK_CELLS` offsets per stored brick, plus one: cell `k` of brick `b` holds
     /// `candidates[cell_start[b·512 + k] .. cell_start[b·512 + k + 1]]`; empty when equal.
     /// Local cell index `k = (lz · 8 + ly) · 8 + lx`.
@@ -334,6 +336,7 @@ impl DistanceGrid {
         v * (24 + 24)
             + f * (12 + 24 + 72 + 72 + 48)
             + self.brick_keys.len() as u64 * 8
+            + self.brick_lookup.dense.len() as u64 * 4
             + self.cell_start.len() as u64 * 4
             + self.candidates.len() as u64 * 4
             + self.volume_map.as_ref().map_or(0, |m| m.memory_bytes())
@@ -378,7 +381,7 @@ impl DistanceGrid {
         let nb = brick_dims(self.dims);
         let key = ((cell[2] / BRICK) as u64 * nb[1] + (cell[1] / BRICK) as u64) * nb[0]
             + (cell[0] / BRICK) as u64;
-        let brick = self.brick_keys.binary_search(&key).ok()?;
+        let brick = self.brick_lookup.find(&self.brick_keys, key)?;
         let local = ((cell[2] % BRICK) * BRICK + cell[1] % BRICK) * BRICK + cell[0] % BRICK;
         Some((brick * BRICK_CELLS + local, within))
     }
@@ -543,6 +546,46 @@ pub(crate) fn total_bricks(dims: [u32; 3]) -> Option<u64> {
     (total < 1 << 62).then_some(total as u64)
 }
 
+/// The stored brick of a key: a table over every brick of the box where it is small beside
+/// the grid (at most [`BrickLookup::SLOTS_PER_BRICK`] entries per stored brick, 4 bytes each,
+/// against a stored brick's 2 KiB of cell offsets alone), a binary search of the keys
+/// otherwise. Why: `simulate` finds each particle's cell at every step (collision, volume map),
+/// and the binary search's chain of dependent loads was 5 % of a step of the 107 200-particle
+/// box dam break.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct BrickLookup {
+    /// Per key, the stored brick or `u32::MAX`; empty: search the keys.
+    dense: Vec<u32>,
+}
+
+impl BrickLookup {
+    /// The most table entries per stored brick.
+    const SLOTS_PER_BRICK: u64 = 64;
+
+    /// The lookup of the ascending `keys` among `total` bricks.
+    pub(crate) fn new(keys: &[u64], total: u64) -> Self {
+        if keys.is_empty() || total > Self::SLOTS_PER_BRICK * keys.len() as u64 {
+            return BrickLookup::default();
+        }
+        let mut dense = vec![u32::MAX; total as usize];
+        for (b, &key) in keys.iter().enumerate() {
+            dense[key as usize] = b as u32;
+        }
+        BrickLookup { dense }
+    }
+
+    #[inline]
+    fn find(&self, keys: &[u64], key: u64) -> Option<usize> {
+        if self.dense.is_empty() {
+            return keys.binary_search(&key).ok();
+        }
+        match self.dense.get(key as usize) {
+            Some(&b) if b != u32::MAX => Some(b as usize),
+            _ => None,
+        }
+    }
+}
+
 /// Bricks along each axis.
 pub(crate) fn brick_dims(dims: [u32; 3]) -> [u64; 3] {
     dims.map(|d| (d as u64).div_ceil(BRICK as u64))
@@ -551,4 +594,29 @@ pub(crate) fn brick_dims(dims: [u32; 3]) -> [u64; 3] {
 /// The first 8 bytes of a hash, in hex (for messages).
 pub fn short_hex(hash: &[u8; 32]) -> String {
     hash[..8].iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BrickLookup;
+
+    #[test]
+    fn the_brick_lookup_finds_what_the_binary_search_finds() {
+        // Dense (200 keys among 1 000 bricks) and sparse (3 among 10⁶): every key, the gaps
+        // between them and keys past the last brick.
+        for (keys, total) in [
+            ((0..200).map(|k| k * 5 + 1).collect::<Vec<u64>>(), 1_000),
+            (vec![0, 7, 999_999], 1_000_000),
+        ] {
+            let lookup = BrickLookup::new(&keys, total);
+            assert_eq!(lookup.dense.is_empty(), keys.len() < 10);
+            for key in (0..2_000).chain([999_998, 999_999, 1_000_000, u64::MAX]) {
+                assert_eq!(
+                    lookup.find(&keys, key),
+                    keys.binary_search(&key).ok(),
+                    "key {key}"
+                );
+            }
+        }
+    }
 }
