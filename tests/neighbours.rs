@@ -169,6 +169,39 @@ fn all_methods_agree_on_a_lattice_at_half_the_support_radius() {
 }
 
 #[test]
+fn all_methods_agree_on_pairs_far_outside_the_domain() {
+    // Particles outside the domain are clamped into its boundary cells, so a cell's candidates
+    // may lie far from each other there (here 1 000 h out, where an f32 coordinate measured
+    // from the cell's first particle is off by 6e-5 h): pairs a hair either side of h must
+    // still be decided as the f64 reference decides them.
+    let h = 0.02;
+    let (min, max) = (Vec3::zeros(), Vec3::repeat(1.0));
+    let mut points = Vec::new();
+    let directions = [
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, 1.0, 1.0).normalize(),
+        Vec3::new(1.0, -2.0, 0.5).normalize(),
+    ];
+    for (k, relative) in [-1e-5, -1e-7, -1e-9, 0.0, 1e-9, 1e-7, 1e-5]
+        .into_iter()
+        .enumerate()
+    {
+        for (d, direction) in directions.iter().enumerate() {
+            let beyond = Vec3::new(20.0 + 20.0 * k as f64, 0.5 + 0.1 * d as f64, -20.0);
+            points.push(beyond);
+            points.push(beyond + direction * (h * (1.0 + relative)));
+        }
+    }
+    // And some inside, near the clamped cells.
+    for k in 0..10 {
+        points.push(Vec3::new(0.995, 0.01 * k as f64, 0.005));
+    }
+    let pairs = assert_all_agree(h, min, max, &points);
+    assert!(pairs >= 2 * 3 * 4, "too few pairs kept: {pairs}");
+}
+
+#[test]
 fn cell_index_order_sorts_by_cell() {
     let mut random = Random(3);
     let (min, max) = (Vec3::zeros(), Vec3::repeat(4.0));

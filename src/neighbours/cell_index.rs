@@ -23,6 +23,9 @@
 //! lanes, branch-free. The f32 test decides only the clear cases: a pair within a relative
 //! `F32_MARGIN` of `h²` is decided again in f64 on the sorted positions, so the lists are
 //! exactly those of the f64 test `|x_i − x_j|² < h²` (a test places pairs at `h(1 ± 1e-12)`).
+//! Particles outside the domain are clamped into its boundary cells, where candidates may be
+//! far apart: a cell next to the grid's faces whose candidates reach beyond `4h` of its origin
+//! tests all of them in f64.
 //! The rows come in ascending order, so a list is ascending without a sort.
 //!
 //! The sort: the radix sort below `PARALLEL_SORT_MIN` keys, rayon's parallel sort above it
@@ -89,6 +92,10 @@ struct Gathered {
     zs: Vec<f32>,
     /// The sorted index of each candidate (ascending).
     index: Vec<u32>,
+    /// Whether every candidate is to be tested in f64: a cell next to the grid's faces may
+    /// hold particles outside the domain, clamped into its boundary cells, too far from
+    /// `origin` for the f32 coordinates' bound below.
+    exact_only: bool,
     /// As many as the candidates: one particle's neighbours, before they are copied to its
     /// list (a slot for every candidate keeps the exact test's write branch-free).
     slots: Vec<u32>,
@@ -108,7 +115,14 @@ const LANES: usize = 8;
 const F32_MARGIN: f64 = 1e-4;
 
 impl Gathered {
-    fn load(&mut self, cell: u32, rows: &CellRows, (xs, ys, zs): (&[f64], &[f64], &[f64])) {
+    /// Gathers the candidates of `cell`; `near_face`: the cell is within one cell of the
+    /// grid's faces, so that clamped particles may be among its candidates (`h` the cell size).
+    fn load(
+        &mut self,
+        (cell, near_face, h): (u32, bool, f64),
+        rows: &CellRows,
+        (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    ) {
         self.cell = cell;
         let (own, _) = rows[OWN_ROW];
         self.origin = Vec3::new(xs[own as usize], ys[own as usize], zs[own as usize]);
@@ -151,6 +165,10 @@ impl Gathered {
             }
             at += b - a;
         }
+        // Unclamped candidates are within 2√3 h of the origin.
+        let limit = (4.0 * h) as f32;
+        let far = |axis: &[f32]| axis[..total].iter().any(|v| v.abs() > limit);
+        self.exact_only = near_face && (far(&self.xs) || far(&self.ys) || far(&self.zs));
     }
 
     /// Writes to the front of `slots` (as long as the candidates) the sorted indices of the
@@ -179,8 +197,15 @@ impl Gathered {
             f32x8::splat(from.y as f32),
             f32x8::splat(from.z as f32),
         );
-        let inside = f32x8::splat((h2 * (1.0 - F32_MARGIN)) as f32);
-        let outside = f32x8::splat((h2 * (1.0 + F32_MARGIN)) as f32);
+        // Exact only: no candidate is sure, every one but the padding's is doubtful.
+        let (inside, outside) = if self.exact_only {
+            (f32x8::splat(-1.0), f32x8::splat(f32::INFINITY))
+        } else {
+            (
+                f32x8::splat((h2 * (1.0 - F32_MARGIN)) as f32),
+                f32x8::splat((h2 * (1.0 + F32_MARGIN)) as f32),
+            )
+        };
         let own = p.wrapping_add_signed(self.own_shift);
         let words = self.xs.chunks_exact(WORD).zip(self.ys.chunks_exact(WORD));
         for (w, ((wx, wy), wz)) in words.zip(self.zs.chunks_exact(WORD)).enumerate() {
@@ -421,6 +446,8 @@ impl CellIndex {
 
         let sorted = (&self.sorted_x[..], &self.sorted_y[..], &self.sorted_z[..]);
         let h2 = self.grid.support_radius_sq;
+        let h = h2.sqrt();
+        let this = &*self;
         let cell_of = &self.cell_of;
         let cell_rows = &self.cell_rows;
         // The whole stencil, each particle on its own, against its cell's gathered candidates:
@@ -431,7 +458,9 @@ impl CellIndex {
                 for p in particles {
                     let cell = cell_of[p];
                     if gathered.cell != cell {
-                        gathered.load(cell, &cell_rows[cell as usize], sorted);
+                        let near_face = this.near_face(cell as usize);
+                        let at = (cell, near_face, h);
+                        gathered.load(at, &cell_rows[cell as usize], sorted);
                     }
                     let candidates = gathered.index.len();
                     chunk.candidates += candidates as u64;
@@ -444,6 +473,20 @@ impl CellIndex {
                 }
             })
         });
+    }
+
+    /// Whether non-empty cell `cell` is within one cell of the grid's faces.
+    fn near_face(&self, cell: usize) -> bool {
+        let code = self.cell_codes[cell];
+        let x_mask = (1u64 << self.x_bits) - 1;
+        let y_mask = (1u64 << self.y_bits) - 1;
+        let c = [
+            code & x_mask,
+            (code >> self.x_bits) & y_mask,
+            code >> (self.x_bits + self.y_bits),
+        ];
+        let largest = self.grid.largest();
+        (0..3).any(|a| c[a] <= 1 || c[a] + 1 >= largest[a] as u64)
     }
 
     /// The 9 particle ranges of the neighbour cells of the non-empty cells `first..first +
