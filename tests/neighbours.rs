@@ -72,6 +72,24 @@ fn assert_all_agree(h: f64, min: Vec3, max: Vec3, points: &[Vec3]) -> usize {
     reference.len()
 }
 
+/// Pairs a hair either side of `h`: for each relative offset `k` and direction `d`, a point at
+/// `at(k, d)` and one `h (1 + relative)` from it along the direction.
+fn pairs_near_h(
+    h: f64,
+    relatives: &[f64],
+    directions: &[Vec3],
+    at: impl Fn(usize, usize) -> Vec3,
+) -> Vec<Vec3> {
+    let mut points = Vec::new();
+    for (k, relative) in relatives.iter().enumerate() {
+        for (d, direction) in directions.iter().enumerate() {
+            points.push(at(k, d));
+            points.push(at(k, d) + direction * (h * (1.0 + relative)));
+        }
+    }
+    points
+}
+
 #[test]
 fn all_methods_agree_on_random_points() {
     let mut random = Random(1);
@@ -119,7 +137,6 @@ fn all_methods_agree_on_pairs_at_the_support_radius() {
     // so it must keep exactly the pairs the f64 reference keeps.
     let h = 0.02;
     let far = Vec3::new(1.0e3, 2.0e3, 3.0e2);
-    let mut points = Vec::new();
     let directions = [
         Vec3::new(1.0, 0.0, 0.0),
         Vec3::new(0.0, 1.0, 0.0),
@@ -127,16 +144,10 @@ fn all_methods_agree_on_pairs_at_the_support_radius() {
         Vec3::new(1.0, 1.0, 1.0).normalize(),
         Vec3::new(1.0, -2.0, 0.5).normalize(),
     ];
-    for (k, relative) in [-1e-5, -1e-7, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-7, 1e-5]
-        .into_iter()
-        .enumerate()
-    {
-        for (d, direction) in directions.iter().enumerate() {
-            let at = far + Vec3::new(5.0 * h * k as f64, 5.0 * h * d as f64, 0.37 * h);
-            points.push(at);
-            points.push(at + direction * (h * (1.0 + relative)));
-        }
-    }
+    let relatives = [-1e-5, -1e-7, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-7, 1e-5];
+    let points = pairs_near_h(h, &relatives, &directions, |k, d| {
+        far + Vec3::new(5.0 * h * k as f64, 5.0 * h * d as f64, 0.37 * h)
+    });
     let (min, max) = (far - Vec3::repeat(h), far + Vec3::repeat(60.0 * h));
     let pairs = assert_all_agree(h, min, max, &points);
     // The four shortest offsets of each direction are within h for certain, the rest decided
@@ -171,28 +182,21 @@ fn all_methods_agree_on_a_lattice_at_half_the_support_radius() {
 #[test]
 fn all_methods_agree_on_pairs_far_outside_the_domain() {
     // Particles outside the domain are clamped into its boundary cells, so a cell's candidates
-    // may lie far from each other there (here 1 000 h out, where an f32 coordinate measured
-    // from the cell's first particle is off by 6e-5 h): pairs a hair either side of h must
+    // may lie far from each other there (here 1 000-7 000 h out, where an f32 coordinate
+    // measured from the cell's first particle is off by up to 4e-4 h): pairs a hair either side of h must
     // still be decided as the f64 reference decides them.
     let h = 0.02;
     let (min, max) = (Vec3::zeros(), Vec3::repeat(1.0));
-    let mut points = Vec::new();
     let directions = [
         Vec3::new(1.0, 0.0, 0.0),
         Vec3::new(0.0, 0.0, 1.0),
         Vec3::new(1.0, 1.0, 1.0).normalize(),
         Vec3::new(1.0, -2.0, 0.5).normalize(),
     ];
-    for (k, relative) in [-1e-5, -1e-7, -1e-9, 0.0, 1e-9, 1e-7, 1e-5]
-        .into_iter()
-        .enumerate()
-    {
-        for (d, direction) in directions.iter().enumerate() {
-            let beyond = Vec3::new(20.0 + 20.0 * k as f64, 0.5 + 0.1 * d as f64, -20.0);
-            points.push(beyond);
-            points.push(beyond + direction * (h * (1.0 + relative)));
-        }
-    }
+    let relatives = [-1e-5, -1e-7, -1e-9, 0.0, 1e-9, 1e-7, 1e-5];
+    let mut points = pairs_near_h(h, &relatives, &directions, |k, d| {
+        Vec3::new(20.0 + 20.0 * k as f64, 0.5 + 0.1 * d as f64, -20.0)
+    });
     // And some inside, near the clamped cells.
     for k in 0..10 {
         points.push(Vec3::new(0.995, 0.01 * k as f64, 0.005));

@@ -119,7 +119,9 @@ impl Gathered {
     /// grid's faces, so that clamped particles may be among its candidates (`h` the cell size).
     fn load(
         &mut self,
-        (cell, near_face, h): (u32, bool, f64),
+        cell: u32,
+        near_face: bool,
+        h: f64,
         rows: &CellRows,
         (xs, ys, zs): (&[f64], &[f64], &[f64]),
     ) {
@@ -341,6 +343,18 @@ impl CellIndex {
         c[0] as u64 | (c[1] as u64) << self.x_bits | (c[2] as u64) << (self.x_bits + self.y_bits)
     }
 
+    /// The cell coordinates of a code (the inverse of [`code`](Self::code)).
+    #[inline]
+    fn coordinates(&self, code: u64) -> [u32; 3] {
+        let x_mask = (1u64 << self.x_bits) - 1;
+        let y_mask = (1u64 << self.y_bits) - 1;
+        [
+            (code & x_mask) as u32,
+            ((code >> self.x_bits) & y_mask) as u32,
+            (code >> (self.x_bits + self.y_bits)) as u32,
+        ]
+    }
+
     /// The sort of [`build`](Self::build) alone: the keys sorted and the new order
     /// ([`order`](Self::order)), without the lists.
     pub fn sort(&mut self, positions: &[Vec3], ids: Option<&[ParticleId]>) {
@@ -459,8 +473,7 @@ impl CellIndex {
                     let cell = cell_of[p];
                     if gathered.cell != cell {
                         let near_face = this.near_face(cell as usize);
-                        let at = (cell, near_face, h);
-                        gathered.load(at, &cell_rows[cell as usize], sorted);
+                        gathered.load(cell, near_face, h, &cell_rows[cell as usize], sorted);
                     }
                     let candidates = gathered.index.len();
                     chunk.candidates += candidates as u64;
@@ -477,16 +490,9 @@ impl CellIndex {
 
     /// Whether non-empty cell `cell` is within one cell of the grid's faces.
     fn near_face(&self, cell: usize) -> bool {
-        let code = self.cell_codes[cell];
-        let x_mask = (1u64 << self.x_bits) - 1;
-        let y_mask = (1u64 << self.y_bits) - 1;
-        let c = [
-            code & x_mask,
-            (code >> self.x_bits) & y_mask,
-            code >> (self.x_bits + self.y_bits),
-        ];
+        let c = self.coordinates(self.cell_codes[cell]);
         let largest = self.grid.largest();
-        (0..3).any(|a| c[a] <= 1 || c[a] + 1 >= largest[a] as u64)
+        (0..3).any(|a| c[a] <= 1 || c[a] + 1 >= largest[a])
     }
 
     /// The 9 particle ranges of the neighbour cells of the non-empty cells `first..first +
@@ -496,18 +502,13 @@ impl CellIndex {
     /// binary search for the first cell of the chunk where the row is in the grid, then by
     /// walking forward.
     fn neighbour_rows(&self, first: usize, rows: &mut [CellRows]) {
-        let x_mask = (1u64 << self.x_bits) - 1;
-        let y_mask = (1u64 << self.y_bits) - 1;
         let largest = self.grid.largest();
         let codes = &self.cell_codes;
         // Per row slot: its bounds for the last cell where the row was inside the grid (None
         // until then: a binary search, not a walk from the start of the cell list).
         let mut cursors: [Option<(usize, usize)>; ROWS] = [None; ROWS];
         for (cell, out) in (first..).zip(rows.iter_mut()) {
-            let code = codes[cell];
-            let i = (code & x_mask) as u32;
-            let j = ((code >> self.x_bits) & y_mask) as u32;
-            let k = (code >> (self.x_bits + self.y_bits)) as u32;
+            let [i, j, k] = self.coordinates(codes[cell]);
             for (slot, row) in out.iter_mut().enumerate() {
                 let nj = (j + slot as u32 % 3).wrapping_sub(1);
                 let nk = (k + slot as u32 / 3).wrapping_sub(1);
