@@ -5,7 +5,11 @@
 //!   its gradient `∇W = −945 / (32 π h⁹) (h² − r²)² r⃗` and its Laplacian
 //!   `∇²W = −945 / (32 π h⁹) (h² − r²)(3h² − 7r²)` (surface normal and curvature, Eqs 16–17);
 //! - the spiky gradient `∇W = −45 / (π h⁶) (h − r)² r̂` (pressure, Eq 14);
-//! - the viscosity Laplacian `∇²W = 45 / (π h⁶) (h − r)` (viscosity, Eq 15).
+//! - the viscosity Laplacian `∇²W = 45 / (π h⁶) (h − r)` (viscosity, Eq 15);
+//! - the cubic spline (Monaghan 1992, in the support-radius form of Bender & Koschier's DFSPH
+//!   and SPlisHSPlasH), `q = r / h`, `σ = 8 / (π h³)`: `W = σ (6 q³ − 6 q² + 1)` for
+//!   `q ≤ 1/2`, `W = 2 σ (1 − q)³` for `1/2 < q ≤ 1`, and its gradient. It is not among the
+//!   paper's kernels: DFSPH uses it (src/solver/bender2015/mod.rs explains why).
 //!
 //! Every coefficient depends only on `h`, so [`Kernels`] computes them once. Units: `W` in 1/m³,
 //! gradients in 1/m⁴, Laplacians in 1/m⁵.
@@ -27,6 +31,7 @@ pub struct Kernels {
     poly6_gradient: f64,
     spiky_gradient: f64,
     viscosity_laplacian: f64,
+    cubic_spline: f64,
 }
 
 impl Kernels {
@@ -41,6 +46,7 @@ impl Kernels {
             poly6_gradient: 945.0 / (32.0 * PI * h9),
             spiky_gradient: 45.0 / (PI * h6),
             viscosity_laplacian: 45.0 / (PI * h6),
+            cubic_spline: 8.0 / (PI * h * h * h),
         }
     }
 
@@ -108,6 +114,38 @@ impl Kernels {
     pub fn viscosity_laplacian(&self, r: f64) -> f64 {
         self.viscosity_laplacian * (self.support_radius - r)
     }
+
+    /// The cubic spline `W` at distance `r ≤ h`.
+    #[inline(always)]
+    pub fn cubic_spline(&self, r: f64) -> f64 {
+        let q = r / self.support_radius;
+        if q <= 0.5 {
+            self.cubic_spline * (6.0 * q * q * (q - 1.0) + 1.0)
+        } else {
+            let d = 1.0 - q;
+            2.0 * self.cubic_spline * d * d * d
+        }
+    }
+
+    /// The cubic spline's gradient with respect to `x_i`, for `r⃗ = x_i − x_j` and
+    /// `r² = |r⃗|² ≤ h²`; zero at `r = 0`.
+    #[inline(always)]
+    pub fn cubic_spline_gradient(&self, r_vec: &Vec3, r_sq: f64) -> Vec3 {
+        if r_sq == 0.0 {
+            return Vec3::zeros();
+        }
+        let r = r_sq.sqrt();
+        let h = self.support_radius;
+        let q = r / h;
+        // dW/dr / r: σ (18 q² − 12 q) / (h r) = 6 σ (3 q − 2) / h², and −6 σ (1 − q)² / (h r).
+        let factor = if q <= 0.5 {
+            6.0 * self.cubic_spline * (3.0 * q - 2.0) / (h * h)
+        } else {
+            let d = 1.0 - q;
+            -6.0 * self.cubic_spline * d * d / (h * r)
+        };
+        r_vec * factor
+    }
 }
 
 #[cfg(test)]
@@ -165,6 +203,36 @@ mod tests {
                 "r {r}: {} vs {derivative}",
                 gradient.x
             );
+        }
+    }
+
+    /// The cubic spline integrates to 1 (Simpson's nodes fall on its knot at h/2, so each
+    /// piece is a cubic integrated exactly), is continuous at the knot, and its gradient
+    /// matches central differences.
+    #[test]
+    fn cubic_spline_is_normalised_and_its_gradient_is_its_derivative() {
+        for h in [0.04, 1.0, 2.5] {
+            let k = Kernels::new(h);
+            let integral = shell_integral(h, |r| k.cubic_spline(r));
+            assert!((integral - 1.0).abs() < QUADRATURE, "h {h}: {integral}");
+            let knot = 0.5 * h;
+            let jump = k.cubic_spline(knot * (1.0 + 1e-12)) - k.cubic_spline(knot);
+            assert!(
+                jump.abs() < 1e-9 * k.cubic_spline(knot),
+                "h {h}: jump {jump}"
+            );
+            let delta = 1e-6 * h;
+            for frac in [0.1, 0.3, 0.5, 0.7, 0.95] {
+                let r = frac * h;
+                let derivative =
+                    (k.cubic_spline(r + delta) - k.cubic_spline(r - delta)) / (2.0 * delta);
+                let gradient = k.cubic_spline_gradient(&Vec3::new(0.0, r, 0.0), r * r);
+                assert!(
+                    (gradient.y - derivative).abs() < FINITE_DIFFERENCE * derivative.abs(),
+                    "h {h}, r {r}: {} vs {derivative}",
+                    gradient.y
+                );
+            }
         }
     }
 

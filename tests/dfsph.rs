@@ -1,16 +1,17 @@
-//! The DFSPH solver (`[solver] kind = "dfsph"`, src/solver/bender2015.rs) through the real
+//! The DFSPH solver (`[solver] kind = "dfsph"`, src/solver/bender2015/) through the real
 //! binaries, with the volume-map walls. In `make test`: a small dam break kept in its tank,
 //! byte-identical at 1 and 2 threads, with the summary line's solver figures; the scene's
 //! refusals of keys DFSPH does not use; the error of a solve that does not converge.
 //! (`--resume` to the same bytes: tests/simulate_cli.rs.)
 //!
-//! Ignored until a column at rest settles against the walls (issue 11; the module doc of
-//! src/solver/bender2015.rs, "Status"): the issue's acceptance checks, a hydrostatic column at
-//! rest against `ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) with its
-//! density error below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at
-//! most 1 %). They fail today on the peaks (3.5 % and 16.6 %) and the column's pressure (it
-//! churns at 0.6-0.9 m/s). `cargo test --release --test dfsph --
-//! --ignored` runs them.
+//! Ignored until they pass (issue 11; the module doc of src/solver/bender2015/mod.rs,
+//! "Status"): the issue's acceptance checks, a hydrostatic column at rest against
+//! `ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) with its density error
+//! below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at most 1 %). The
+//! column now passes its density, height and load checks and fails on the layers' pressure
+//! next to the walls (the floor's 21-27 % over, the side walls' 3-13 %); the dam break on its
+//! mean (0.16 %) and peak (18 %). `cargo test --release --test dfsph -- --ignored` runs them
+//! and prints every figure.
 
 mod common;
 
@@ -52,16 +53,22 @@ fn summary(run: &common::Run) -> String {
 }
 
 /// A 0.4 m column in a 0.2 m square tank (10 particles across, h = 2 s = 4 cm) released at rest,
-/// 2 s of DFSPH. Over the frames of the last second: the density error, the layer means of the
+/// 2 s of DFSPH, with WCSPH's default artificial viscosity (α = 0.05; DFSPH's default is 0):
+/// the lattice settles against the walls' profile (the floor layer sinks 1-2 mm), and
+/// without it the water's viscosity leaves that energy sloshing at 0.09 m/s rms for seconds. Over the frames of the last second: the density error, the layer means of the
 /// pressure against `ρ g (H − z)` (interior and the particles within h of a side wall; the
 /// bottom layer rests on the floor), and the floor's load against the column's weight.
 #[test]
-#[ignore = "issue 11: the DFSPH column still churns (peak compression 3.5 %)"]
+#[ignore = "issue 11: the DFSPH column's layers next to the walls are 3-27 % over ρ g (H − z)"]
 fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     let sb = Sandbox::new();
     dfsph_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
         t.replace("duration = 1.5", "duration = 2.0")
             .replace("fps = 10", "fps = 20")
+            .replace(
+                "[model]",
+                "[physics]\nartificial_viscosity = 0.05\n\n[model]",
+            )
     });
     let s = 0.02;
     tank_grid_with_volume_map(&sb, "column_tank.obj", 0.04, "tank.grid");
@@ -85,26 +92,34 @@ fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
         worst_mean = worst_mean.max(mean);
         worst_peak = worst_peak.max(peak);
     }
+    let surface = common::settled_surface(&late, s);
+    let rho_g_h = RHO0 * G * surface;
+    let layers = (surface / s).floor() as usize;
+    let h = 0.04;
+    let (interior, wall) = common::column_layers(&late, (s, h, 0.2), layers);
+    let worst = common::worst_layer_errors((&interior, &wall), surface, rho_g_h);
+    let fz = common::means_from(&sb.path("out").join("_loads.parquet"), 1.0)["fz"];
+    let mass = common::scene_mass(&sb.path("out"));
+    let weight = 2000.0 * mass * G;
+    // Every figure first, then the bounds: a failing run says how far off all of them are.
     eprintln!(
-        "density error: mean {:.4} %, peak {:.4} %",
+        "density error: mean {:.4} %, peak {:.4} %; surface {surface:.4} m; layers off by \
+         {:.2} % (interior), {:.2} % (walls) of ρ g H; rms speed {:.3} m/s; load on the tank \
+         {fz:.2} N, weight {weight:.2} N",
         100.0 * worst_mean,
-        100.0 * worst_peak
+        100.0 * worst_peak,
+        100.0 * worst.0,
+        100.0 * worst.1,
+        rms_speed(&late),
     );
     assert!(worst_mean < 1e-3, "mean density error {worst_mean}");
     assert!(worst_peak < 1e-2, "peak density error {worst_peak}");
-
-    let surface = common::settled_surface(&late, s);
     // The column holds 10 × 10 × 20 particles of the lattice mass: incompressible, it stands
     // 0.4 m to within half a spacing.
     assert!(
         (surface - 0.4).abs() < 0.5 * s,
         "surface settled at {surface:.4} m (column 0.4 m)"
     );
-    let rho_g_h = RHO0 * G * surface;
-    let layers = (surface / s).floor() as usize;
-    let h = 0.04;
-    let (interior, wall) = common::column_layers(&late, (s, h, 0.2), layers);
-    let worst = common::worst_layer_errors((&interior, &wall), surface, rho_g_h);
     // The issue's bound: within 1 % of ρ g H at every depth, the floor included.
     assert!(
         worst.0 < 0.01,
@@ -118,14 +133,22 @@ fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     );
     // The floor carries the weight (_loads.parquet, the walls' forces on the model): 1 % allows
     // what is left of the settling.
-    let fz = common::means_from(&sb.path("out").join("_loads.parquet"), 1.0)["fz"];
-    let mass = common::scene_mass(&sb.path("out"));
-    let weight = 2000.0 * mass * G;
-    eprintln!("load on the tank: {fz:.2} N, weight {weight:.2} N");
     assert!(
         (-fz - weight).abs() < 0.01 * weight,
         "load {fz} N, weight {weight} N"
     );
+}
+
+/// The root-mean-square particle speed over the frames, m/s.
+fn rms_speed(frames: &[&FrameData]) -> f64 {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for frame in frames {
+        for v in frame.velocity.as_deref().unwrap_or_default() {
+            sum += v.iter().map(|&c| (c as f64).powi(2)).sum::<f64>();
+            count += 1;
+        }
+    }
+    (sum / count.max(1) as f64).sqrt()
 }
 
 /// The small dam break of `small_dam.toml` with DFSPH and the volume-map walls: every particle
@@ -138,7 +161,7 @@ fn dam_break_stays_in_the_tank_deterministically() {
 
 /// The issue's bounds on the dam break's density error: mean at most 0.1 %, peak at most 1 %.
 #[test]
-#[ignore = "issue 11: the DFSPH dam break's peak compression is 16.6 %"]
+#[ignore = "issue 11: the DFSPH dam break's compression is 0.16 % mean, 18 % peak"]
 fn dam_break_density_error_is_within_the_issue_bounds() {
     dam_break(true);
 }

@@ -43,10 +43,11 @@ const FRAME_WRITER: u64 = 4;
 const CONTINUITY: u64 = 8;
 /// The kernel correction's 3 × 3 matrix (f64).
 const KERNEL_CORRECTION: u64 = 72;
-/// DFSPH (`solver/bender2015.rs`): factor, both warm starts, increments, residuals, walls'
-/// volume, zero pressure and permutation scratch (f64), walls' gradient (3 × f64), and the warm
-/// starts in the checkpoint (2 × f64).
-const DFSPH: u64 = 8 * 8 + 24 + 16;
+/// DFSPH (`solver/bender2015/`): factor, the three warm starts, increments, residuals, walls'
+/// volume, zero pressure and permutation scratch (f64), walls' gradient (3 × f64), the warm
+/// starts in the checkpoint (2 × f64), and the conjugate gradients' direction and product
+/// (f64), the direction's and the correction's velocities (3 × f64) and the unknowns (bool).
+const DFSPH: u64 = 9 * 8 + 24 + 16 + 2 * 8 + 2 * 24 + 1;
 /// Neighbour indices (u32, each pair in the lists of both its particles) per neighbour on the
 /// initial lattice, with a quarter again for compression and the lists' growth slack (an
 /// eighth: `neighbours::ListChunk::reserve`).

@@ -556,15 +556,19 @@ pub fn run_on(
 }
 
 /// The step to take when `remaining` seconds are left to the next frame and the solver allows
-/// `dt`: `(step, lands on the frame)`. It lands exactly on the frame time, and splits the last
-/// stretch evenly rather than leave a sliver of a step, which would only add work.
+/// `dt`: `(step, lands on the frame)`. The rest of the frame interval is divided into the
+/// fewest equal steps of at most `dt` (a step within 1e-9 of `dt` counts as `dt`, so round-off
+/// does not add one), and the last one lands exactly on the frame time. Why equal steps rather
+/// than full steps and a short last one: DFSPH's pressures are impulses per step, and a step
+/// half the length of its neighbours doubled the floor's load in the step before a frame and
+/// left a third of it in the frame's own (measured on the 0.4 m column: −330 N and −50 N against
+/// a weight of 155 N), so every frame sampled the odd step.
 pub fn land_on(dt: f64, remaining: f64) -> (f64, bool) {
-    if dt >= remaining {
+    let steps = (remaining / dt * (1.0 - 1e-9)).ceil();
+    if steps <= 1.0 || !steps.is_finite() {
         (remaining, true)
-    } else if dt > 0.5 * remaining {
-        (0.5 * remaining, false)
     } else {
-        (dt, false)
+        (remaining / steps, false)
     }
 }
 
@@ -644,5 +648,28 @@ mod tests {
         for knob in ["max_dt", "cfl", "force_factor"] {
             assert!(adaptive.contains(knob), "{adaptive}");
         }
+    }
+
+    /// A frame interval is stepped in equal steps of at most the solver's, the last landing
+    /// exactly on the frame; round-off in the remaining time does not add a step.
+    #[test]
+    fn frame_intervals_are_divided_into_equal_steps() {
+        // 0.05 s at 0.005 s: ten steps of 0.005 s, whatever the sum's round-off.
+        let (mut time, mut steps, target) = (0.0f64, 0, 0.05);
+        loop {
+            let (dt, lands) = land_on(0.005, target - time);
+            assert!((dt - 0.005).abs() < 1e-15, "step {steps}: {dt}");
+            steps += 1;
+            if lands {
+                break;
+            }
+            time += dt;
+        }
+        assert_eq!(steps, 10);
+        // 0.05 s at 0.0045 s: twelve equal steps (0.05 / 12), not eleven and a sliver.
+        let (dt, lands) = land_on(0.0045, 0.05);
+        assert!(!lands && (dt - 0.05 / 12.0).abs() < 1e-15, "{dt}");
+        // Less than a step left: land.
+        assert_eq!(land_on(0.01, 0.004), (0.004, true));
     }
 }

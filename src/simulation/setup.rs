@@ -17,7 +17,7 @@ use crate::geometry::Vec3;
 use crate::mesh::{load_model, ObjOptions};
 use crate::scene::{self, CollisionMethod, GradientCorrection, Scene};
 use crate::solver::{
-    lattice_gradient_scale, lattice_poly6_gradient_scale, DensityModel, FluidParameters, Solver,
+    lattice_cubic_gradient_scale, lattice_gradient_scale, DensityModel, FluidParameters, Solver,
     SolverKind,
 };
 use crate::walls::bender2019::VolumeMapWalls;
@@ -40,9 +40,9 @@ pub fn fluid_parameters(scene: &Scene) -> FluidParameters {
         gravity: scene.gravity(),
         pressure_gradient_scale: match physics.gradient_correction {
             GradientCorrection::None => 1.0,
-            // DFSPH's pressure sums use the poly6 gradient (solver/bender2015.rs).
+            // DFSPH's pressure sums use the cubic spline's gradient (solver/bender2015/).
             GradientCorrection::Lattice if !scene.solver.is_wcsph() => {
-                lattice_poly6_gradient_scale(scene.particle_spacing, physics.support_radius)
+                lattice_cubic_gradient_scale(scene.particle_spacing, physics.support_radius)
             }
             GradientCorrection::Lattice | GradientCorrection::Kernel => {
                 lattice_gradient_scale(scene.particle_spacing, physics.support_radius)

@@ -43,10 +43,10 @@ mod timestep;
 
 pub use bender2015::{Solve, SolveReport, MIN_FILL};
 pub use parameters::{
-    lattice_gradient_scale, lattice_poly6_gradient_scale, lattice_wall_volume_scale,
-    particle_mass_for_spacing, DensityModel, DfsphSettings, FluidParameters, SolverKind,
-    SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL,
-    DEFAULT_DENSITY_TOLERANCE, DEFAULT_DFSPH_CFL, DEFAULT_DIVERGENCE_TOLERANCE,
+    lattice_cubic_gradient_scale, lattice_cubic_spline_scale, lattice_gradient_scale,
+    lattice_wall_volume_scale, particle_mass_for_spacing, DensityModel, DfsphSettings,
+    FluidParameters, SolverKind, SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY,
+    DEFAULT_CFL, DEFAULT_DENSITY_TOLERANCE, DEFAULT_DFSPH_CFL, DEFAULT_DIVERGENCE_TOLERANCE,
     DEFAULT_FORCE_FACTOR, DEFAULT_MAX_ITERATIONS, DEFAULT_MAX_TIME_STEP, DEFAULT_MIN_TIME_STEP,
     DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS,
 };
@@ -190,10 +190,10 @@ impl Solver {
         })
     }
 
-    /// The same solver advancing the fluid by DFSPH (`bender2015.rs`) with `settings`, on
+    /// The same solver advancing the fluid by DFSPH (`bender2015/`) with `settings`, on
     /// particles laid at `particle_spacing` (m, the CFL step's length). The pressure-gradient
     /// scale of the parameters applies to its pressure sums
-    /// ([`lattice_poly6_gradient_scale`] makes them exact on the lattice); the kernel
+    /// ([`lattice_cubic_gradient_scale`] makes them exact on the lattice); the kernel
     /// correction is not supported.
     pub fn with_dfsph(
         mut self,
@@ -206,13 +206,15 @@ impl Solver {
                 expected: "off with DFSPH".into(),
             });
         }
-        let beta = lattice_wall_volume_scale(particle_spacing, self.params.support_radius);
+        let h = self.params.support_radius;
+        let beta = lattice_wall_volume_scale(particle_spacing, h);
+        let scale = lattice_cubic_spline_scale(particle_spacing, h);
         // The wall pseudo-particle sits at the nearest surface point (bender2015's doc).
         self.walls.with_surface = true;
         self.dfsph = Some(Box::new(bender2015::Dfsph::new(
             settings,
             particle_spacing,
-            beta,
+            (beta, scale),
         )?));
         Ok(self)
     }

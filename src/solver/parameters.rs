@@ -103,24 +103,16 @@ pub struct FluidParameters {
 /// Cost: `(2 ⌊h / s⌋ + 1)³` kernel evaluations (125 at `h = 2 s`), in a fixed order (the result
 /// is deterministic). Returns NaN unless both lengths are positive and finite.
 pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64, support_radius: f64) -> f64 {
-    let (s, h) = (spacing, support_radius);
-    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
-        return f64::NAN;
-    }
-    let kernels = crate::kernels::Kernels::new(h);
-    let reach = (h / s).floor() as i64;
-    let mut sum = 0.0;
-    for k in -reach..=reach {
-        for j in -reach..=reach {
-            for i in -reach..=reach {
-                let r_sq = (i * i + j * j + k * k) as f64 * s * s;
-                if r_sq < kernels.support_radius_sq {
-                    sum += kernels.poly6(r_sq);
-                }
-            }
+    match lattice_sites(spacing, support_radius) {
+        Some((kernels, sites)) => {
+            rest_density
+                / sites
+                    .iter()
+                    .map(|&(_, r_sq)| kernels.poly6(r_sq))
+                    .sum::<f64>()
         }
+        None => f64::NAN,
     }
-    rest_density / sum
 }
 
 /// The inverse of the spiky gradient's lattice moment `M = (m / ρ0) Σ_j (−W'(r_j)) z_j² / r_j`
@@ -131,53 +123,32 @@ pub fn particle_mass_for_spacing(rest_density: f64, spacing: f64, support_radius
 /// hydrostatic column settles at `dp/dz = ρ g / M`, 4.6 % steep at `h = 2 s`. NaN unless both
 /// lengths are positive and finite.
 pub fn lattice_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
-    lattice_moment_scale(spacing, support_radius, |kernels, r_sq| {
+    lattice_moment_scale(spacing, support_radius, poly6, |kernels, r_sq| {
         kernels.spiky_gradient_factor(r_sq.sqrt())
     })
 }
 
-/// [`lattice_gradient_scale`] for the poly6 gradient, the one the DFSPH solver uses (its
-/// density is the poly6 sum, and the solves predict its change with the same kernel): 1 / M
-/// with `M = 1.0545` at `h = 2 s` (the integral makes it 1; scale 0.9483).
-pub fn lattice_poly6_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
-    lattice_moment_scale(spacing, support_radius, |kernels, r_sq| {
-        // ∇W = factor · r⃗: the x component of the gradient for r⃗ = x̂ at the squared distance.
-        kernels.poly6_gradient(&Vec3::x(), r_sq).x
-    })
-}
-
 /// The factor on the walls' volume `Λ` that gives a lattice layer half a spacing from a flat
-/// wall exactly the rest density under the summation density with the walls' share,
-/// `Σ_j m W_ij + β ρ0 Λ_i` (DFSPH's): `β = D / Λ(s/2)`, `D = 1 − Σ_{k ≥ 0} W / Σ W` the
-/// fluid sum's deficit there (the lattice's sites on the fluid side, over the whole lattice's)
-/// and `Λ(d) = (π c / 4) ∫_d^h (h² − z²)⁴ dz` the poly6 kernel's integral over the solid
-/// beyond a plane at `d` (`c = 315 / (64 π h⁹)`). At `h = 2 s`, `β = 0.8896`: the discrete sum
-/// misses 19.1 % of the kernel there and the continuous volume adds 21.5 %, so unscaled that
-/// layer starts 2.4 % over ρ0, which an incompressible solver cannot remove by moving it (its
-/// density hardly changes with its distance from the wall: the fluid it leaves behind is what
-/// the wall adds) and answers with a burst of pressure. With `β` the layers at edges and
-/// corners start 0.8 % and 2 % under ρ0 (measured in Python on the lattice), which the solve
-/// does not act on. NaN unless both lengths are positive and finite.
+/// wall exactly the rest density under DFSPH's density with the walls' share,
+/// `Σ_j m c W_ij + β ρ0 Λ_i` (the cubic spline of [`lattice_cubic_spline_scale`]):
+/// `β = D / Λ(s/2)`, `D = 1 − Σ_{k ≥ 0} W / Σ W` the cubic spline's deficit there (the
+/// lattice's sites on the fluid side, over the whole lattice's) and
+/// `Λ(d) = (π c / 4) ∫_d^h (h² − z²)⁴ dz` the volume map's integral over the solid beyond a
+/// plane at `d` (the poly6 kernel's, `c = 315 / (64 π h⁹)`: the grid's map is built with it).
+/// At `h = 2 s`, `β = 0.691`: the discrete sum misses 15.0 % of the kernel there and the map
+/// adds 21.7 %, so unscaled that layer would start 6.7 % over ρ0, which an incompressible
+/// solver answers with a burst of pressure. NaN unless both lengths are positive and finite.
 pub fn lattice_wall_volume_scale(spacing: f64, support_radius: f64) -> f64 {
     let (s, h) = (spacing, support_radius);
-    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+    let Some((kernels, sites)) = lattice_sites(s, h) else {
         return f64::NAN;
-    }
-    let kernels = crate::kernels::Kernels::new(h);
-    let reach = (h / s).floor() as i64;
+    };
     let (mut full, mut fluid) = (0.0, 0.0);
-    for k in -reach..=reach {
-        for j in -reach..=reach {
-            for i in -reach..=reach {
-                let r_sq = (i * i + j * j + k * k) as f64 * s * s;
-                if r_sq < kernels.support_radius_sq {
-                    let w = kernels.poly6(r_sq);
-                    full += w;
-                    if k >= 0 {
-                        fluid += w;
-                    }
-                }
-            }
+    for &(k, r_sq) in &sites {
+        let w = kernels.cubic_spline(r_sq.sqrt());
+        full += w;
+        if k >= 0 {
+            fluid += w;
         }
     }
     let deficit = 1.0 - fluid / full;
@@ -201,32 +172,86 @@ pub fn lattice_wall_volume_scale(spacing: f64, support_radius: f64) -> f64 {
 fn lattice_moment_scale(
     spacing: f64,
     support_radius: f64,
+    kernel: impl Fn(&crate::kernels::Kernels, f64) -> f64,
     factor: impl Fn(&crate::kernels::Kernels, f64) -> f64,
 ) -> f64 {
-    let (s, h) = (spacing, support_radius);
-    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+    let Some((kernels, sites)) = lattice_sites(spacing, support_radius) else {
         return f64::NAN;
-    }
-    let kernels = crate::kernels::Kernels::new(h);
-    let reach = (h / s).floor() as i64;
+    };
     // m / ρ0 = 1 / Σ W (the calibrated mass per unit rest density).
     let mut density_sum = 0.0;
     let mut moment = 0.0;
+    for &(k, r_sq) in &sites {
+        density_sum += kernel(&kernels, r_sq);
+        if r_sq > 0.0 {
+            let z = k as f64 * spacing;
+            moment -= factor(&kernels, r_sq) * z * z;
+        }
+    }
+    density_sum / moment
+}
+
+/// The poly6 kernel of the lattice sums.
+fn poly6(kernels: &crate::kernels::Kernels, r_sq: f64) -> f64 {
+    kernels.poly6(r_sq)
+}
+
+/// The sites of the cubic lattice of pitch `spacing` within `support_radius` of one site, the
+/// site itself included, in a fixed order (so sums over them are deterministic): each site's
+/// index along z and squared distance, with the kernels of the support radius. None unless
+/// both lengths are positive and finite. `(2 ⌊h / s⌋ + 1)³` candidates (125 at `h = 2 s`).
+fn lattice_sites(
+    spacing: f64,
+    support_radius: f64,
+) -> Option<(crate::kernels::Kernels, Vec<(i64, f64)>)> {
+    let (s, h) = (spacing, support_radius);
+    if !(s > 0.0 && s.is_finite() && h > 0.0 && h.is_finite()) {
+        return None;
+    }
+    let kernels = crate::kernels::Kernels::new(h);
+    let reach = (h / s).floor() as i64;
+    let mut sites = Vec::new();
     for k in -reach..=reach {
         for j in -reach..=reach {
             for i in -reach..=reach {
                 let r_sq = (i * i + j * j + k * k) as f64 * s * s;
                 if r_sq < kernels.support_radius_sq {
-                    density_sum += kernels.poly6(r_sq);
-                    if r_sq > 0.0 {
-                        let z = k as f64 * s;
-                        moment -= factor(&kernels, r_sq) * z * z;
-                    }
+                    sites.push((k, r_sq));
                 }
             }
         }
     }
-    density_sum / moment
+    Some((kernels, sites))
+}
+
+/// The factor `c` that gives the cubic spline the poly6 kernel's lattice sum,
+/// `c Σ_j W_cubic = Σ_j W_poly6` over the lattice of [`particle_mass_for_spacing`]: with it,
+/// the DFSPH density `Σ_j m c W_cubic` of the calibrated mass is the rest density on the
+/// initial lattice (1.0098 at `h = 2 s`, where the cubic spline's own lattice sum is
+/// 0.99997 / s³). NaN unless both lengths are positive and finite.
+pub fn lattice_cubic_spline_scale(spacing: f64, support_radius: f64) -> f64 {
+    match lattice_sites(spacing, support_radius) {
+        Some((kernels, sites)) => {
+            let poly6: f64 = sites.iter().map(|&(_, r_sq)| kernels.poly6(r_sq)).sum();
+            let cubic: f64 = sites
+                .iter()
+                .map(|&(_, r_sq)| kernels.cubic_spline(r_sq.sqrt()))
+                .sum();
+            poly6 / cubic
+        }
+        None => f64::NAN,
+    }
+}
+
+/// [`lattice_gradient_scale`] for the cubic spline scaled by [`lattice_cubic_spline_scale`]
+/// (DFSPH's kernel): `1 / M` with `M = 1.0201` at `h = 2 s` (scale 0.9803).
+pub fn lattice_cubic_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
+    lattice_moment_scale(
+        spacing,
+        support_radius,
+        |kernels, r_sq| kernels.cubic_spline(r_sq.sqrt()),
+        |kernels, r_sq| kernels.cubic_spline_gradient(&Vec3::x(), r_sq).x,
+    )
 }
 
 impl FluidParameters {
@@ -402,7 +427,7 @@ pub enum SolverKind {
     /// the time stepping of [`TimeStepping`].
     #[default]
     Wcsph,
-    /// Divergence-free SPH (Bender & Koschier 2015, 2017; `bender2015.rs`).
+    /// Divergence-free SPH (Bender & Koschier 2015, 2017; `bender2015/`).
     Dfsph(DfsphSettings),
 }
 
@@ -501,5 +526,143 @@ impl DfsphSettings {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// The cubic spline written out here (not `Kernels`'s), for sums over the lattice.
+    fn cubic(r: f64, h: f64) -> f64 {
+        let q = r / h;
+        let sigma = 8.0 / (PI * h * h * h);
+        if q <= 0.5 {
+            sigma * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+        } else if q < 1.0 {
+            2.0 * sigma * (1.0 - q).powi(3)
+        } else {
+            0.0
+        }
+    }
+
+    /// `dW/dr` of [`cubic`].
+    fn cubic_derivative(r: f64, h: f64) -> f64 {
+        let q = r / h;
+        let sigma = 8.0 / (PI * h * h * h);
+        if q <= 0.5 {
+            sigma * (18.0 * q * q - 12.0 * q) / h
+        } else if q < 1.0 {
+            -6.0 * sigma * (1.0 - q).powi(2) / h
+        } else {
+            0.0
+        }
+    }
+
+    /// The lattice of pitch `s` around the origin within `h`: offsets in units of `s`.
+    fn sites(s: f64, h: f64) -> Vec<[f64; 3]> {
+        let reach = (h / s).ceil() as i32;
+        let mut out = Vec::new();
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                for k in -reach..=reach {
+                    let x = [i as f64 * s, j as f64 * s, k as f64 * s];
+                    if (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt() < h {
+                        out.push(x);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    // Sums of ~100 terms of order 1: round-off is ~1e-14 relative.
+    const ROUND_OFF: f64 = 1e-12;
+
+    /// With the calibrated mass and `c`, DFSPH's density of a lattice site is the rest density.
+    #[test]
+    fn the_scaled_cubic_spline_gives_the_rest_density_on_the_lattice() {
+        for (s, h) in [(0.02, 0.04), (0.01, 0.025), (1.0, 3.0)] {
+            let mass = particle_mass_for_spacing(1000.0, s, h);
+            let c = lattice_cubic_spline_scale(s, h);
+            let density: f64 = sites(s, h)
+                .iter()
+                .map(|x| mass * c * cubic((x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt(), h))
+                .sum();
+            assert!(
+                (density / 1000.0 - 1.0).abs() < ROUND_OFF,
+                "s {s}, h {h}: {density}"
+            );
+        }
+    }
+
+    /// A linear pressure `p = ρ0 g z` on the lattice: DFSPH's pressure acceleration with the
+    /// scale, `−s Σ_j m c (κ_i + κ_j) ∇W_ij` with `κ = p / ρ0²`, is `−g ẑ` at a site.
+    #[test]
+    fn the_cubic_gradient_scale_makes_a_linear_pressure_exact() {
+        let (rho0, g) = (1000.0, 9.81);
+        for (s, h) in [(0.02, 0.04), (0.01, 0.025)] {
+            let mass = particle_mass_for_spacing(rho0, s, h);
+            let (c, scale) = (
+                lattice_cubic_spline_scale(s, h),
+                lattice_cubic_gradient_scale(s, h),
+            );
+            let z0 = 0.3;
+            let kappa = |z: f64| rho0 * g * z / (rho0 * rho0);
+            let mut a = [0.0; 3];
+            for x in sites(s, h) {
+                let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+                if r == 0.0 {
+                    continue;
+                }
+                // x_i − x_j = −x for the neighbour at x.
+                let factor = cubic_derivative(r, h) / r;
+                let k = kappa(z0) + kappa(z0 + x[2]);
+                for (axis, value) in a.iter_mut().enumerate() {
+                    *value -= scale * mass * c * k * factor * (-x[axis]);
+                }
+            }
+            assert!(
+                a[0].abs() < ROUND_OFF * g && a[1].abs() < ROUND_OFF * g,
+                "{a:?}"
+            );
+            assert!(
+                (a[2] + g).abs() < ROUND_OFF * g,
+                "s {s}: a_z {} (−g {})",
+                a[2],
+                -g
+            );
+        }
+    }
+
+    /// A lattice layer half a spacing from a flat wall: the fluid sites on its side plus
+    /// `β ρ0 Λ(s/2)` (the poly6 volume map, integrated here by the midpoint rule) give ρ0.
+    #[test]
+    fn the_wall_volume_scale_fills_a_layer_half_a_spacing_from_a_wall() {
+        let rho0 = 1000.0;
+        for (s, h) in [(0.02, 0.04), (0.01, 0.025)] {
+            let mass = particle_mass_for_spacing(rho0, s, h);
+            let c = lattice_cubic_spline_scale(s, h);
+            let fluid: f64 = sites(s, h)
+                .iter()
+                .filter(|x| x[2] >= 0.0)
+                .map(|x| mass * c * cubic((x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt(), h))
+                .sum();
+            // Λ(d) = ∫_d^h (∫ over the plane at z of W_poly6) dz, the plane integral
+            // (π c6 / 4)(h² − z²)⁴ in closed form.
+            let c6 = 315.0 / (64.0 * PI * h.powi(9));
+            let n = 200_000;
+            let (a, dz) = (0.5 * s, (h - 0.5 * s) / n as f64);
+            let volume: f64 = (0..n)
+                .map(|q| {
+                    let z = a + (q as f64 + 0.5) * dz;
+                    PI * c6 / 4.0 * (h * h - z * z).powi(4) * dz
+                })
+                .sum();
+            let total = fluid + lattice_wall_volume_scale(s, h) * rho0 * volume;
+            // The midpoint rule errs by O(dz²) ~ 1e-11 relative here.
+            assert!((total / rho0 - 1.0).abs() < 1e-9, "s {s}, h {h}: {total}");
+        }
     }
 }

@@ -469,8 +469,9 @@ fn resolve_physics(
         (None, DensityModel::Continuity) => DEFAULT_DENSITY_DIFFUSION,
         (None, DensityModel::Summation) => 0.0,
     };
-    // DFSPH: the lattice scale of its poly6 gradient makes the solves' pressure ρ g (H − z) at
-    // rest (without it 1 / 1.055 of that, `solver::lattice_poly6_gradient_scale`).
+    // DFSPH: the lattice scale of its cubic-spline gradient makes the solves' pressure
+    // ρ g (H − z) on the lattice (without it 1 / 1.020 of that,
+    // `solver::lattice_cubic_gradient_scale`).
     let gradient_correction = raw.gradient_correction.unwrap_or(if volume_map || dfsph {
         GradientCorrection::Lattice
     } else {

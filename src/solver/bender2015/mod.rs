@@ -1,140 +1,138 @@
 //! Divergence-free SPH (Bender & Koschier 2015, "Divergence-free smoothed particle
 //! hydrodynamics", SCA; 2017, "Divergence-free SPH for incompressible and viscous fluids",
 //! TVCG): an incompressible solver that keeps the density at the rest density and the velocity
-//! field free of divergence by two pressure solves per step, and steps with the flow speed
+//! field free of divergence by pressure solves each step, and steps with the flow speed
 //! instead of the speed of sound.
 //!
 //! One [`Solver::step`] of size `dt` (the paper's Algorithm 1, rotated so that a step ends with
 //! the state the next one and the time-step choice need, as the WCSPH step does):
 //! 1. `v* = v + dt a_np` with the non-pressure accelerations of the end of the last step;
 //! 2. the constant-density solve (Algorithm 3) on the lists, densities and factors of the end
-//!    of the last step, warm-started with the last step's pressures;
-//! 3. `x += dt v`; the collider (the volume-map walls' leak guard, or the paper's distance and
-//!    intersection methods) corrects positions and velocities; particles leaving the domain are
-//!    removed;
-//! 4. neighbours (permuted into cell order), the density `ρ_i = Σ_j m W_ij + ρ_b,i` (the
-//!    wall's pseudo-particle below), the factors `α_i`;
+//!    of the last step, warm-started with the last step's pressures, for the density's rate
+//!    alone; then the density correction (below) for the density error, into a velocity `c`;
+//! 3. `x += dt (v + c)`; the collider (the volume-map walls' leak guard, or the paper's
+//!    distance and intersection methods) corrects positions and velocities; particles leaving
+//!    the domain are removed; `c` is taken out of `v` again;
+//! 4. neighbours (permuted into cell order), the density `ρ_i = Σ_j m c_W W_ij + ρ_b,i` (the
+//!    wall's pseudo-particle below), the factors;
 //! 5. the divergence-free solve (Algorithm 2), warm-started with half the last step's;
 //! 6. the non-pressure accelerations `a_np` for the next step: gravity, the explicit viscosity
 //!    Laplacian and artificial viscosity and surface tension of `muller2003` (with zero
 //!    pressure), the volume-map walls' friction (`walls`, with zero pressure and no
 //!    hydrostatic extrapolation into the wall: the walls' pressure is the solves').
 //!
-//! Equations (`m` the particle mass, `∇W_ij` the poly6 gradient: the density is the poly6 sum,
-//! so the solves predict its change with its own derivative; `s` the pressure-gradient scale,
-//! [`super::lattice_poly6_gradient_scale`]):
-//! - the walls, after SPlisHSPlasH's volume maps with DFSPH: ONE pseudo-particle per fluid
-//!   particle at the nearest surface point `x_b = x_i − d n` (`d`, `n` from the grid's
-//!   nearest-face query, taken by the walls' sampling only for DFSPH), of volume
-//!   `V_b = β Λ_i / W_s(s_p/2)` (`W_s` the spiky kernel, `β` of
-//!   [`super::lattice_wall_volume_scale`], 0.8896 at `h = 2 s_p`): its density
-//!   `ρ_b = ρ0 V_b W_s(d) = ρ0 β Λ_i ((h − d) / (h − s_p/2))³` equals the volume map's `β ρ0 Λ`
-//!   for the initial lattice's wall layer (which so starts at ρ0: unscaled, 2.4 % over, and the
-//!   first solve threw the box dam break up at 4 m/s) and rises steeply towards the wall. Its
-//!   gradient `B_i = ∇ρ_b / ρ0 = β (W_s(d)/W_s(s_p/2)) G_i + V_b ∇W_s(x_i − x_b)`, the second
-//!   term along `−G_i/|G_i|` (the volume map's direction, smooth at edges and corners; the
-//!   nearest face's normal where `G_i = 0`), `G_i` the volume map's gradient. Measured, why
-//!   not the volume map's own density `β ρ0 Λ_i` and gradient `β G_i`: a wall layer's density
-//!   *falls* as it nears a flat wall (at half a spacing, `∂/∂d` of the fluid sum is
-//!   +0.527 / s_p and of `β Λ` −0.423 / s_p), the constraint cannot repel it and the 0.4 m
-//!   column boiled at 2-3 m/s; with the density `β ρ0 Λ` kept and only the gradient replaced by
-//!   the pseudo-particle's (`Λ / W(d)` its volume, as the issue planned) the prediction repels
-//!   but the density does not follow: the floor layer sank to 0.1 mm off the floor, peak
-//!   compression 30 %; with `ρ_b` but the gradient's `G_i` term left out (SPlisHSPlasH's
-//!   `V_b ∇W`) the solve still predicts a fall of density towards the wall (0.38 against the
-//!   fluid's 0.527 / s_p) and the column blew up within 0.03 s, and with `n` the nearest face's
-//!   normal in place of `−G/|G|` the corner particles were driven into the walls;
-//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest);
-//! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
-//!   `a_i = −s Σ_j m (κ_i + κ_j) ∇W_ij − κ_i ρ0 B_i`: the transpose of the density's gradient
-//!   (the consistent projection, SPlisHSPlasH's form, the wall's term with the particle's own
-//!   `κ_i` once, as its `1.0 · k_i`). Measured on the hydrostatic column: the
-//!   pressure-mirrored wall term of `walls::bender2019` (`2 κ_i ρ_i G_i`, with the density rate
-//!   unchanged) makes the Jacobi iteration diverge (the mean error stalls at 0.4-1.4 % within
-//!   three steps), the consistent one converges in 2-20 iterations;
-//! - the factor: the change of `Dρ_i/Dt` that `κ_i` alone makes is `−dt κ_i d_i`, with
-//!   `d_i = (s S_i + ρ0 B_i)·(S_i + ρ0 B_i) + s Σ_j |m ∇W_ij|²`, `S_i = Σ_j m ∇W_ij` (the wall
-//!   in the sum of gradients, not in the sum of squares: it does not move); the solves use
-//!   `1 / d_i` (0 where `d_i` is not positive: a particle without neighbours);
-//! - constant-density solve: residual `r_i = ρ_i + dt Dρ_i/Dt − ρ0`, increment
-//!   `κ_i += r_i / (dt² d_i)` where `r_i > 0`; in the first iteration only, an expanding
-//!   particle gives back half of its step, `κ_i += max(r_i / (2 dt² d_i), −κ_i)`; until the mean
-//!   `⟨max(r_i, 0)⟩ / ρ0` is at most `density_tolerance`;
-//! - divergence-free solve: `r_i = max(Dρ_i/Dt, 0)` (0 for a particle whose neighbourhood is
-//!   less than [`MIN_FILL`] full: free-surface particles, which SPlisHSPlasH leaves out the
-//!   same way), increment `κ_i += r_i / (dt d_i)`, until `⟨r_i⟩ dt / ρ0` is at most
-//!   `divergence_tolerance`.
+//! The kernel is the cubic spline (`Kernels::cubic_spline`, SPlisHSPlasH's), times
+//! `c_W` of [`super::lattice_cubic_spline_scale`] (1.0098 at `h = 2 s_p`) so that the calibrated
+//! particle mass gives the rest density on the initial lattice. Measured, why not the paper's
+//! poly6 (with its own gradient, as the earlier increments did): the 0.4 m column at rest
+//! expanded (top 0.45-0.48 m, mean density −7.5 to −16.6 %), as an independent NumPy DFSPH
+//! with boundary particles did with poly6 and did not with the cubic spline; with it the column
+//! keeps its height. Its gradient peaks inside the nearest-neighbour distance, poly6's beyond
+//! it, so that poly6's repulsion weakens as particles close in.
 //!
-//! Each iteration is a Jacobi step over all particles (every particle's increment from the
-//! same residuals, then every velocity from the same increments): indexed parallel maps that
-//! sum each particle's neighbours in ascending order, and means over fixed chunks summed in
-//! chunk order, so the state is byte-identical whatever the thread count. The pressure written
-//! to the frames is `(κ_i + κ^v_i) ρ_i²`, both solves' pressures of the step.
+//! Equations (`m` the particle mass, `∇W_ij` the scaled cubic spline's gradient, `s` the
+//! pressure-gradient scale of [`super::lattice_cubic_gradient_scale`], 0.9803 at `h = 2 s_p`):
+//! - the walls, after SPlisHSPlasH's volume maps with DFSPH: ONE pseudo-particle per fluid
+//!   particle at the nearest surface point, distance `d` and direction `n` from the grid's
+//!   nearest-face query (taken by the walls' sampling only for DFSPH); its density
+//!   `ρ_b = ρ0 β Λ_i ((h − d) / (h − s_p/2))^k`, `β` of [`super::lattice_wall_volume_scale`]
+//!   (the cubic spline's deficit at a lattice layer half a spacing from a flat wall over the
+//!   volume map's `Λ` there: 0.69 at `h = 2 s_p`), so the initial lattice's wall layer starts
+//!   at ρ0; `k` = [`WALL_PROFILE_POWER`]. Its gradient `B_i = ∇ρ_b / ρ0 =
+//!   β ((h − d)/(h − s_p/2))^k G_i + (k β Λ_i / (h − s_p/2)) ((h − d)/(h − s_p/2))^(k−1) (−n)`,
+//!   `n = −G_i/|G_i|` (the volume map's direction, smooth at edges and corners; the nearest
+//!   face's normal where `G_i = 0`), `G_i` the volume map's gradient. The profile must rise
+//!   faster than the fluid's own sum falls as a particle nears the wall (0.515 ρ0 / s_p at a
+//!   lattice layer), or the constraint cannot repel it: measured on the column, with the volume
+//!   map's own `β ρ0 Λ` the column boiled at 2-3 m/s; with `ρ_b` as a function of `d` alone
+//!   particles at edges and corners were driven into the walls. Why `k = 5`, measured on the
+//!   column at rest (the last second of 2 s): `k` = 3, 5, 7, 10 left the floor layer's pressure
+//!   +40, +25, +23, +18 % over `ρ g (H − z)` and peaked the density at 0.59, 0.40, 0.79, 2.1 %:
+//!   steeper walls carry their layer better and spike the density of the particles that close
+//!   in on them;
+//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest): `J v`, `J`
+//!   the density's gradient;
+//! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
+//!   `a_i = −s (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i ρ0 B_i) = −s (Jᵀ κ)_i`, the transpose of the
+//!   density's gradient (the consistent projection, SPlisHSPlasH's form; the wall's term with
+//!   the particle's own `κ_i` once). The scale on both terms keeps the solves' operator
+//!   `s J Jᵀ` symmetric, which the conjugate gradients need;
+//! - the factor `d_i = s (|S_i + ρ0 B_i|² + Σ_j |m ∇W_ij|²)`, `S_i = Σ_j m ∇W_ij`: the
+//!   diagonal of `s J Jᵀ`, the preconditioner (0 where `d_i` is not positive: a particle
+//!   without neighbours).
+//!
+//! The solves, each a preconditioned conjugate-gradient iteration on `c s J Jᵀ` (`c = dt²`
+//! for a density residual, `dt` for a rate) restricted to its unknowns, the others held at
+//! `κ = 0`; each iteration one pass of `Jᵀ` and one of `J`:
+//! - constant-density: residual `dt Dρ_i/Dt` (with `v*`), unknowns the particles with pressure
+//!   after the last step or predicted compression (`ρ_i + dt Dρ_i/Dt > ρ0`), warm-started with
+//!   the last step's `κ`, until the mean predicted compression `⟨max(ρ_i + dt Dρ_i/Dt − ρ0,
+//!   0)⟩ / ρ0` (SPlisHSPlasH's measure) is at most `density_tolerance`;
+//! - density correction: residual `ρ_i − ρ0` (with `c = 0`), unknowns the compressed
+//!   particles, from `κ = 0`, [`CORRECTION_ITERATIONS`] iterations (or fewer, at the density
+//!   tolerance). Its velocity `c` moves the particles and is not kept: the density error is
+//!   corrected in position (post-stabilisation). Measured on the column, with the error in the
+//!   constant-density solve's residual (DFSPH's, which keeps the correcting velocity) the
+//!   column's energy rose (½ v² + g z from 1.962 to 1.970 J/kg over 2 s) and it churned at
+//!   0.13-0.15 m/s rms; in position it settles (0.008 m/s). Why 2 iterations: to the tolerance
+//!   the correction took 8-12 per step; with 1 the column's density peaked at 8.4 %, with 2 at
+//!   0.34-1.0 %, with the converged correction at 0.59 % (the 32 805-particle dam break's first
+//!   0.2 s: 18.1, 16.8 and 40.7 s);
+//! - divergence-free: residual `Dρ_i/Dt`, unknowns the particles whose neighbourhood is
+//!   [`MIN_FILL`] full and those compressing, warm-started with half the last step's, until
+//!   `⟨max(Dρ_i/Dt, 0)⟩ dt / ρ0` is at most `divergence_tolerance`.
+//!
+//! Why two-sided residuals on a set of unknowns, and conjugate gradients: the one-sided
+//! solves (a residual clamped at 0, SPlisHSPlasH's) turn velocity noise into expansion a step
+//! at a time: measured on the column, with the cubic spline the one-sided constant-density
+//! Jacobi iteration let it rise to 0.46-0.48 m. Jacobi on the two-sided residual diverged, and
+//! projected Jacobi (the total `κ` clamped at 0, IISPH's) stalled at 0.038 % after 3 000
+//! iterations.
+//!
+//! Every pass is an indexed parallel map that sums each particle's neighbours in ascending
+//! order, and every mean and dot product sums fixed chunks in chunk order, so the state is
+//! byte-identical whatever the thread count. The pressure written to the frames is
+//! `(κ_i + κ^v_i) ρ_i²`, the constant-density and divergence-free solves' pressures of the
+//! step (the correction is not a pressure: it moves particles).
 //!
 //! Time step: `dt = cfl · s_p / v_max` clamped to `[min_time_step, max_time_step]`, `s_p` the
 //! particle spacing and `v_max = max |v| + max |a_np| · max_time_step` (what the non-pressure
-//! forces can add within a step: a column at rest still has gravity).
+//! forces can add within a step: a column at rest still has gravity). The frames' interval is
+//! divided into equal steps ([`crate::simulation::land_on`]): a step half its neighbours'
+//! length doubled the floor's load in one step and left a third in the next.
 //!
-//! Loads: the walls' pressure impulses of both solves over the step, `m K_i ρ0 B_i / dt`
-//! per sample (`K_i` the solve's total `κ_i`), plus the walls' friction.
+//! Loads: the walls' pressure forces of the two solves, `m s K_i ρ0 B_i` per sample (`K_i`
+//! the solve's total `κ_i`), plus the walls' friction.
 //!
-//! Why the give-back: with increments only ever positive, a warm-started `κ` that overshoots
-//! is never taken back (the residual of an expanding particle is clamped at 0): measured on the
-//! hydrostatic column with the wall form above, the column rose from 0.40 m to the tank's
-//! 0.49 m within 0.2 s and boiled at 2-3 m/s; with the give-back it keeps its height (speeds
-//! 0.6-0.9 m/s). Allowing negative increments in every iteration made the Jacobi iteration
-//! diverge in the first step; halving the warm start instead left the column's solve
-//! unconverged at `max_iterations`.
-//!
-//! Status (issue 11, second increment), measured: the bundled box dam break runs its 2 s
-//! (928 steps, 2.09 + 1.19 iterations per step, mean compression in the frames 0.01 %, peak
-//! 11.7 %); the small dam break of tests/data keeps its 250 particles (peak 16.6 %); the 0.4 m
-//! hydrostatic column keeps its height, mean compression 0.016 % (the issue's 0.1 % met) but
-//! peak 3.5 % (1 % asked), and it still churns at 0.6-0.9 m/s with the layers' pressure off
-//! `ρ g (H − z)` by tens of % (the acceptance tests in tests/dfsph.rs stay ignored).
-//! Where the churn comes from, measured on that column (2 s): with `max_time_step = 0.0005`
-//! (ten times more steps) it is no quieter, and the column *expands* (top 0.48 m, mean density
-//! −16.6 %): the divergence-free solve, whose residual only counts compression, turns velocity
-//! noise into expansion a step at a time (at those steps, without its warm start −10.7 %;
-//! without the solve −0.16 %, but still 0.16 m/s); so the one-sided solves rectify, and the
-//! constant-density solve alone churns too. A projected Jacobi iteration (two-sided residual,
-//! the total `κ` clamped at 0, as IISPH does) diverges at ω = 0.7 and stalls at 0.038 % at ω =
-//! 0.5 within 3 000 iterations. Heavier viscosity (2 Pa·s) halves the speeds (0.1 m/s) but does
-//! not settle the column.
-//! The kernel is the first cause, measured with an independent NumPy DFSPH that follows
-//! SPlisHSPlasH's solver on the same column with boundary particles (not kept in the repo):
-//! with poly6 and its gradient it expands as ours does (top 0.45 m, mean density −13 % at 2 s,
-//! 0.2 m/s that does not decay); with the cubic spline it keeps its height and density (−0.05
-//! %) and its speeds decay (0.29 → 0.11 m/s rms over 2 s) at 45 iterations per step. Here, the
-//! cubic spline in the solves and the walls' pseudo-particle (3 s of the column, 1 000
-//! iterations allowed): the mean signed density of the frames −0.1 % against −7.5 % with poly6,
-//! top 0.40 m, speeds halved (0.4 m/s at most), but they do not decay (0.11 → 0.16 m/s rms) and
-//! the constant-density solve takes 61 iterations per step (2.4 with poly6, which converges
-//! quickly because the expanded column is mostly below ρ0). Without gravity the column is
-//! quiet (0.014 m/s rms from the initial lattice's 0.4 % wall compression). What is left: the
-//! cubic spline throughout with a wall pseudo-particle made for it (this one's density profile
-//! is the spiky kernel's), and a faster solve (the 61 iterations), then the churn. The same
-//! reference, measured since: damped to 0.02 m/s rms over 0.6 s and released, the column is
-//! back at 0.05-0.09 m/s within 0.2 s (max dt 1, 2.5 and 5 ms alike), its layer pressures +5-10
-//! % over `ρ g (H − z)`: SPlisHSPlasH's one-sided solves do not hold a still column still; and
-//! the volume map's own density and gradient (exact integrals) blow the column up with either
-//! kernel.
+//! Status (issue 11, third increment), measured: the 0.4 m hydrostatic column (10 particles
+//! across, `artificial_viscosity = 0.05`, the last second of 2 s) settles at 0.008 m/s rms,
+//! top 0.399 m, mean compression 0.017 %, peak 0.34 %, the floor's load the weight to 0.01 %;
+//! its layer pressures are 1-4 % over `ρ g (H − z)` inside, 3-13 % next to the side walls and
+//! 21-27 % on the floor (the issue asks 1 %: the acceptance test in tests/dfsph.rs stays
+//! ignored). The small dam break of tests/data: mean compression 0.16 %, peak 18 %. Cost: 3.8 +
+//! 1.0 iterations per step on the column, 2.4-2.6 + 1.0 on the 32 805-particle dam break.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
 //! boundary particles, moving walls.
 
-use super::parameters::{
-    DfsphSettings, FluidParameters, DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS,
-};
+use super::parameters::{DfsphSettings, FluidParameters};
 use super::{kick, muller2003, Solver, SolverError, StepStats};
+
+mod solve;
 use crate::collision::Collider;
 use crate::geometry::Vec3;
 use crate::kernels::Kernels;
-use crate::neighbours::{NeighbourLists, CHUNK};
+use crate::neighbours::NeighbourLists;
 use crate::particles::Particles;
 use crate::walls::{WallModel, WallSamples};
 use rayon::prelude::*;
+
+/// The power `k` of the walls' pseudo-particle's density profile (module doc).
+const WALL_PROFILE_POWER: i32 = 5;
+
+/// The conjugate-gradient iterations of the density correction per step (module doc).
+const CORRECTION_ITERATIONS: u32 = 2;
 
 /// Lattice sites within `h = 2 s` of a site, itself included (r² < 4 s²: 1 + 6 + 12 + 8).
 const LATTICE_SITES: f64 = 27.0;
@@ -152,6 +150,8 @@ pub enum Solve {
     Density,
     /// The divergence-free solve (the density's rate of change).
     Divergence,
+    /// The density error's correction, applied to the positions only.
+    Correction,
 }
 
 impl Solve {
@@ -160,13 +160,14 @@ impl Solve {
         match self {
             Solve::Density => "constant-density",
             Solve::Divergence => "divergence-free",
+            Solve::Correction => "density correction",
         }
     }
 
     /// The scene key of its tolerance.
     pub fn tolerance_key(self) -> &'static str {
         match self {
-            Solve::Density => "solver.density_tolerance",
+            Solve::Density | Solve::Correction => "solver.density_tolerance",
             Solve::Divergence => "solver.divergence_tolerance",
         }
     }
@@ -194,6 +195,8 @@ pub(crate) struct Dfsph {
     spacing: f64,
     /// β of [`super::lattice_wall_volume_scale`] on the walls' volume (the pseudo-particle's).
     wall_volume_scale: f64,
+    /// `c` of [`super::lattice_cubic_spline_scale`].
+    kernel_scale: f64,
     /// `1 / d_i`, m⁸/kg².
     factor: Vec<f64>,
     /// The constant-density solve's `κ_i = p_i / ρ_i²` of the last step (the warm start),
@@ -201,10 +204,21 @@ pub(crate) struct Dfsph {
     kappa: Vec<f64>,
     /// The divergence-free solve's `κ^v_i`, the same units.
     kappa_divergence: Vec<f64>,
+    /// Scratch: the density correction's `κ^c_i` (the same units; it starts from zero each
+    /// step, and its velocity moves the particles and is not kept).
+    kappa_correction: Vec<f64>,
     /// Scratch: one iteration's increments of `κ`.
     increment: Vec<f64>,
     /// Scratch: the residuals `r_i`.
     residual: Vec<f64>,
+    /// Scratch of the conjugate-gradient solve: its direction `p`, `A p`, the velocity
+    /// change of `p`, and which particles are unknowns.
+    direction: Vec<f64>,
+    product: Vec<f64>,
+    change: Vec<Vec3>,
+    active: Vec<bool>,
+    /// The correction's velocity of the step (module doc), m/s.
+    correction: Vec<Vec3>,
     /// The wall pseudo-particle's `B_i` (module doc), 1/m, 0 away from the walls.
     wall_gradient: Vec<Vec3>,
     /// `Λ_i`, 0 away from the walls.
@@ -224,6 +238,8 @@ struct Fluid<'a> {
     mass: f64,
     rest_density: f64,
     gradient_scale: f64,
+    /// [`super::lattice_cubic_spline_scale`] on the cubic spline.
+    kernel_scale: f64,
     lists: &'a NeighbourLists,
     positions: &'a [Vec3],
     density: &'a [f64],
@@ -234,6 +250,7 @@ struct Fluid<'a> {
 impl<'a> Fluid<'a> {
     fn new(
         (kernels, params, lists): (&'a Kernels, &FluidParameters, &'a NeighbourLists),
+        kernel_scale: f64,
         (positions, density): (&'a [Vec3], &'a [f64]),
         (wall_gradient, wall_volume): (&'a [Vec3], &'a [f64]),
     ) -> Self {
@@ -242,6 +259,7 @@ impl<'a> Fluid<'a> {
             mass: params.particle_mass,
             rest_density: params.rest_density,
             gradient_scale: params.pressure_gradient_scale,
+            kernel_scale,
             lists,
             positions,
             density,
@@ -262,9 +280,10 @@ impl Dfsph {
     ) -> R {
         let wall_gradient = std::mem::take(&mut self.wall_gradient);
         let wall_volume = std::mem::take(&mut self.wall_volume);
+        let scale = self.kernel_scale;
         let result = f(
             self,
-            &Fluid::new(shared, particles, (&wall_gradient, &wall_volume)),
+            &Fluid::new(shared, scale, particles, (&wall_gradient, &wall_volume)),
         );
         self.wall_gradient = wall_gradient;
         self.wall_volume = wall_volume;
@@ -274,7 +293,7 @@ impl Dfsph {
     pub fn new(
         settings: DfsphSettings,
         spacing: f64,
-        wall_volume_scale: f64,
+        (wall_volume_scale, kernel_scale): (f64, f64),
     ) -> Result<Self, SolverError> {
         settings
             .validate()
@@ -292,11 +311,18 @@ impl Dfsph {
             settings,
             spacing,
             wall_volume_scale,
+            kernel_scale,
             factor: Vec::new(),
             kappa: Vec::new(),
             kappa_divergence: Vec::new(),
+            kappa_correction: Vec::new(),
             increment: Vec::new(),
             residual: Vec::new(),
+            direction: Vec::new(),
+            product: Vec::new(),
+            change: Vec::new(),
+            active: Vec::new(),
+            correction: Vec::new(),
             wall_gradient: Vec::new(),
             wall_volume: Vec::new(),
             zero_pressure: Vec::new(),
@@ -375,6 +401,7 @@ impl Dfsph {
     ) {
         self.kappa.resize(n, 0.0);
         self.kappa_divergence.resize(n, 0.0);
+        self.kappa_correction.resize(n, 0.0);
         self.increment.resize(n, 0.0);
         self.residual.resize(n, 0.0);
         self.zero_pressure.clear();
@@ -395,209 +422,56 @@ impl Dfsph {
                 f64::INFINITY
             };
             if distance.is_finite() {
-                // The pseudo-particle (module doc): `ρ_b = ρ0 β Λ ((h − d) / (h − s/2))³`, the
-                // density pass added `ρ0 β Λ`; `B_i` its gradient over ρ0.
+                // The pseudo-particle (module doc): `ρ_b = ρ0 β Λ ((h − d) / (h − s/2))^k`;
+                // `B_i` its gradient over ρ0.
                 let d = distance.min(h);
                 let ratio = (h - d) / reference;
-                density[i] += rho0 * volume * (ratio * ratio * ratio - 1.0);
+                let slope = ratio.powi(WALL_PROFILE_POWER - 1);
+                let profile = slope * ratio;
+                density[i] += rho0 * volume * profile;
                 let g = fields.gradient.norm();
                 let n = if g > 0.0 {
                     -fields.gradient / g
                 } else {
                     walls.normal[k]
                 };
-                self.wall_gradient[i] = fields.gradient * (beta * ratio * ratio * ratio)
-                    - n * (3.0 * volume * ratio * ratio / reference);
+                self.wall_gradient[i] = fields.gradient * (beta * profile)
+                    - n * (f64::from(WALL_PROFILE_POWER) * volume * slope / reference);
             } else {
                 // No nearest point (a wall model without it, or beyond the grid's band): the
                 // volume map's own density and gradient.
+                density[i] += rho0 * volume;
                 self.wall_gradient[i] = fields.gradient * beta;
             }
         }
     }
 
-    /// `1 / d_i` of every particle (module doc).
-    fn factors(&mut self, fluid: &Fluid) {
-        let (m, s, rho0) = (fluid.mass, fluid.gradient_scale, fluid.rest_density);
-        // Below this `d_i` a particle has (nearly) no neighbours: an interior particle's is
-        // about 30 (m |∇W|)² with m |∇W| of order ρ0 / h.
-        let floor = 1e-6 * (rho0 / fluid.kernels.support_radius).powi(2);
-        let row = |i: usize| {
-            let x_i = fluid.positions[i];
-            let mut sum = Vec3::zeros();
-            let mut squares = 0.0;
-            for &j in fluid.lists.neighbours(i) {
-                let x_ij = x_i - fluid.positions[j as usize];
-                let g = gradient(fluid.kernels, &x_ij) * m;
-                sum += g;
-                squares += g.norm_squared();
+    /// The fluid's share of the density, `ρ_i = Σ_j m c W_ij` (the particle itself
+    /// included), into `density`.
+    fn fluid_density(
+        &self,
+        (kernels, mass, lists): (&Kernels, f64, &NeighbourLists),
+        positions: &[Vec3],
+        density: &mut [f64],
+    ) {
+        let (own, scaled_mass) = (kernels.cubic_spline(0.0), mass * self.kernel_scale);
+        density.par_iter_mut().enumerate().for_each(|(i, rho)| {
+            let x_i = positions[i];
+            let mut sum = own;
+            for &j in lists.neighbours(i) {
+                sum += kernels.cubic_spline((x_i - positions[j as usize]).norm());
             }
-            let wall = fluid.wall_gradient[i];
-            let d = (sum * s + wall * rho0).dot(&(sum + wall * rho0)) + s * squares;
-            if d > floor {
-                1.0 / d
-            } else {
-                0.0
-            }
-        };
-        self.factor.resize(fluid.positions.len(), 0.0);
-        self.factor
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, f)| *f = row(i));
-    }
-
-    /// Runs one solve (module doc) on `velocities`; adds the walls' pressure forces on the
-    /// model to `loads` (N per object). Returns the iterations and the error reached, and
-    /// whether it reached its tolerance.
-    fn solve(
-        &mut self,
-        solve: Solve,
-        fluid: &Fluid,
-        dt: f64,
-        velocities: &mut [Vec3],
-        (walls, loads): (&WallSamples, &mut [Vec3]),
-    ) -> (u32, f64, bool) {
-        let (tolerance, min_iterations, warm) = match solve {
-            Solve::Density => (self.settings.density_tolerance, DENSITY_MIN_ITERATIONS, 1.0),
-            // Half the last step's (SPlisHSPlasH's): the divergence left at a step's end is
-            // mostly new, the full warm start overshoots it.
-            Solve::Divergence => (
-                self.settings.divergence_tolerance,
-                DIVERGENCE_MIN_ITERATIONS,
-                0.5,
-            ),
-        };
-        let mut total = std::mem::take(match solve {
-            Solve::Density => &mut self.kappa,
-            Solve::Divergence => &mut self.kappa_divergence,
+            *rho = sum * scaled_mass;
         });
-        total.par_iter_mut().for_each(|k| *k *= warm);
-        apply_pressure(fluid, &total, dt, velocities);
-        let mut error = self.residuals(solve, fluid, velocities, dt);
-        let mut iterations = 0;
-        // κ per unit residual: r / (dt² d) or r / (dt d).
-        let per_residual = match solve {
-            Solve::Density => 1.0 / (dt * dt),
-            Solve::Divergence => 1.0 / dt,
-        };
-        let mut give_back = true;
-        let converged = loop {
-            if iterations >= min_iterations && error <= tolerance {
-                break true;
-            }
-            if iterations >= self.settings.max_iterations {
-                break false;
-            }
-            // A negative residual (the constant-density solve's expansion) lowers `κ_i`, never
-            // below 0: the warm start must be able to give back what it overshot. Measured on
-            // the hydrostatic column: with increments clamped at 0 instead, a warm-started `κ`
-            // that lifts the column is never taken back, the column rose from 0.40 m to the
-            // tank's 0.49 m within 0.2 s and boiled at 2-3 m/s.
-            self.increment
-                .par_iter_mut()
-                .zip(total.par_iter_mut())
-                .zip(self.residual.par_iter().zip(self.factor.par_iter()))
-                .for_each(|((k, t), (r, f))| {
-                    let step = r * f * per_residual;
-                    *k = if step >= 0.0 {
-                        step
-                    } else if give_back {
-                        (0.5 * step).max(-*t)
-                    } else {
-                        0.0
-                    };
-                    *t += *k;
-                });
-            give_back = false;
-            apply_pressure(fluid, &self.increment, dt, velocities);
-            error = self.residuals(solve, fluid, velocities, dt);
-            iterations += 1;
-        };
-        // The walls' share of the solve's velocity change, as forces on the model over the step.
-        let m = fluid.mass;
-        for (&i, &object) in walls.particle.iter().zip(&walls.object) {
-            let i = i as usize;
-            loads[object as usize] += fluid.wall_gradient[i] * (m * total[i] * fluid.rest_density);
-        }
-        match solve {
-            Solve::Density => self.kappa = total,
-            Solve::Divergence => self.kappa_divergence = total,
-        }
-        (iterations, error, converged)
-    }
-
-    /// The residuals into `self.residual`; returns the solve's error (module doc).
-    fn residuals(&mut self, solve: Solve, fluid: &Fluid, velocities: &[Vec3], dt: f64) -> f64 {
-        let rho0 = fluid.rest_density;
-        let row = |i: usize| {
-            let rate = density_rate(fluid, velocities, i);
-            match solve {
-                Solve::Density => fluid.density[i] + dt * rate - rho0,
-                Solve::Divergence => {
-                    let fill = (fluid.lists.neighbours(i).len() + 1) as f64 / LATTICE_SITES
-                        + fluid.wall_volume[i];
-                    if fill < MIN_FILL {
-                        0.0
-                    } else {
-                        rate.max(0.0)
-                    }
-                }
-            }
-        };
-        self.residual
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, r)| *r = row(i));
-        self.chunk_sums.clear();
-        self.residual
-            .par_chunks(CHUNK)
-            .map(|chunk| chunk.iter().map(|r| r.max(0.0)).sum::<f64>())
-            .collect_into_vec(&mut self.chunk_sums);
-        let n = self.residual.len().max(1) as f64;
-        let mean = self.chunk_sums.iter().sum::<f64>() / n / rho0;
-        match solve {
-            Solve::Density => mean,
-            Solve::Divergence => mean * dt,
-        }
     }
 }
 
-/// The kernel gradient of the solves (module doc: the density's own).
-#[inline(always)]
-fn gradient(kernels: &Kernels, x_ij: &Vec3) -> Vec3 {
-    kernels.poly6_gradient(x_ij, x_ij.norm_squared())
-}
-
-/// `Dρ_i/Dt` (module doc), kg/(m³ s).
-#[inline]
-fn density_rate(fluid: &Fluid, velocities: &[Vec3], i: usize) -> f64 {
-    let (x_i, v_i) = (fluid.positions[i], velocities[i]);
-    let mut rate = 0.0;
-    for &j in fluid.lists.neighbours(i) {
-        let j = j as usize;
-        rate += (v_i - velocities[j]).dot(&gradient(fluid.kernels, &(x_i - fluid.positions[j])));
-    }
-    rate * fluid.mass + fluid.rest_density * v_i.dot(&fluid.wall_gradient[i])
-}
-
-/// `v_i += dt a_i` with the pressure accelerations of `kappa` (module doc).
-fn apply_pressure(fluid: &Fluid, kappa: &[f64], dt: f64, velocities: &mut [Vec3]) {
-    let scaled_mass = fluid.mass * fluid.gradient_scale;
-    velocities.par_iter_mut().enumerate().for_each(|(i, v)| {
-        let x_i = fluid.positions[i];
-        let k_i = kappa[i];
-        let mut sum = Vec3::zeros();
-        for &j in fluid.lists.neighbours(i) {
-            let j = j as usize;
-            let k = k_i + kappa[j];
-            if k != 0.0 {
-                sum += gradient(fluid.kernels, &(x_i - fluid.positions[j])) * k;
-            }
-        }
-        let wall = fluid.wall_gradient[i] * (k_i * fluid.rest_density);
-        *v -= (sum * scaled_mass + wall) * dt;
-    });
+/// `v_i += sign c_i`.
+fn add_velocities(velocities: &mut [Vec3], change: &[Vec3], sign: f64) {
+    velocities
+        .par_iter_mut()
+        .zip(change.par_iter())
+        .for_each(|(v, c)| *v += c * sign);
 }
 
 /// A step cannot go on without a consistent state (see [`Solver::step`]'s panics).
@@ -626,27 +500,47 @@ impl Solver {
         }
         kick(&mut particles.velocity, &self.acceleration, dt);
         self.loads.clone_from(&dfsph.non_pressure_loads);
-        let (iterations, error, converged) = dfsph.with_fluid(
+        let mut correction = std::mem::take(&mut dfsph.correction);
+        correction.clear();
+        correction.resize(particles.len(), Vec3::zeros());
+        let ((iterations, error, converged), (extra, correction_error, _)) = dfsph.with_fluid(
             (&self.kernels, &self.params, self.search.lists()),
             (&particles.position, &particles.density),
             |dfsph, fluid| {
-                dfsph.solve(
+                let density = dfsph.solve(
                     Solve::Density,
                     fluid,
                     dt,
                     &mut particles.velocity,
                     (&self.walls, &mut self.loads),
-                )
+                );
+                let correction = dfsph.solve(
+                    Solve::Correction,
+                    fluid,
+                    dt,
+                    &mut correction,
+                    (&self.walls, &mut self.loads),
+                );
+                (density, correction)
             },
         );
+        // The step's predicted compression is the correction's: the constant-density solve
+        // has taken the rate's share out.
         let mut report = SolveReport {
-            density_iterations: iterations,
-            density_error: error,
+            density_iterations: iterations + extra,
+            density_error: error.max(correction_error),
             unconverged: (!converged).then_some((Solve::Density, error)),
             ..SolveReport::default()
         };
 
+        // The correction moves the particles and is not kept in their velocities.
+        add_velocities(&mut particles.velocity, &correction, 1.0);
         let (collision, (removed, non_finite)) = self.drift(particles, dt, collider);
+        if removed > 0 {
+            crate::particles::retain_marked(&mut correction, &self.keep);
+        }
+        add_velocities(&mut particles.velocity, &correction, -1.0);
+        dfsph.correction = correction;
         if removed > 0 {
             dfsph.retain(&self.keep);
         }
@@ -681,7 +575,19 @@ impl Solver {
         divergence_dt: Option<f64>,
     ) -> Result<Option<(u32, f64, bool)>, SolverError> {
         self.neighbours(particles, |order| dfsph.permute(order))?;
-        self.summation_density(particles, walls, dfsph.wall_volume_scale);
+        dfsph.fluid_density(
+            (
+                &self.kernels,
+                self.params.particle_mass,
+                self.search.lists(),
+            ),
+            &particles.position,
+            &mut particles.density,
+        );
+        match walls {
+            Some(walls) => walls.sample(&particles.position, &mut self.walls),
+            None => self.walls.clear(),
+        }
         let n = particles.len();
         dfsph.prepare(
             n,
