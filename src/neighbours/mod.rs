@@ -185,6 +185,16 @@ impl NeighbourLists {
         &chunk.indices[chunk.offsets[l] as usize..chunk.offsets[l + 1] as usize]
     }
 
+    /// Where particle `i`'s row sits: its chunk (particles `chunk · CHUNK ..`), and the range
+    /// of the chunk's pairs it spans (for values kept per pair beside the lists).
+    #[inline]
+    pub fn row_range(&self, i: usize) -> (usize, std::ops::Range<usize>) {
+        let c = i >> CHUNK_SHIFT;
+        let chunk = &self.chunks[c];
+        let l = i & (CHUNK - 1);
+        (c, chunk.offsets[l] as usize..chunk.offsets[l + 1] as usize)
+    }
+
     /// Ordered pairs (i, j), i ≠ j, closer than `h`: twice the unordered pairs.
     pub fn pair_count(&self) -> usize {
         self.chunks[..self.len.div_ceil(CHUNK)]

@@ -52,6 +52,8 @@ const DFSPH: u64 = 9 * 8 + 24 + 16 + 2 * 8 + 2 * 24 + 1;
 /// initial lattice, with a quarter again for compression and the lists' growth slack (an
 /// eighth: `neighbours::ListChunk::reserve`).
 const LIST_BYTES_PER_NEIGHBOUR: f64 = 4.0 * 1.25;
+/// DFSPH's kernel gradient per pair of the lists (3 × f32), with the lists' allowance.
+const DFSPH_BYTES_PER_NEIGHBOUR: f64 = 12.0 * 1.25;
 
 /// The estimate for `scene` (see the module doc for what is counted).
 ///
@@ -69,7 +71,11 @@ pub fn estimate(scene: &Scene) -> MemoryEstimate {
         GradientCorrection::Kernel => KERNEL_CORRECTION,
         _ => 0,
     };
-    let dfsph = if scene.solver.is_wcsph() { 0 } else { DFSPH };
+    let dfsph = if scene.solver.is_wcsph() {
+        0
+    } else {
+        DFSPH + (DFSPH_BYTES_PER_NEIGHBOUR * neighbours).ceil() as u64
+    };
     let fixed = PARTICLES + PERMUTE_SCRATCH + SOLVER + SEARCH + FRAME_WRITER;
     let bytes_per_particle = fixed + lists + continuity + correction + dfsph;
     let particles = scene.particle_count();

@@ -77,7 +77,7 @@
 //!   0.13-0.15 m/s rms; in position it settles (0.008 m/s). Why 2 iterations: to the tolerance
 //!   the correction took 8-12 per step; with 1 the column's density peaked at 8.4 %, with 2 at
 //!   0.34-1.0 %, with the converged correction at 0.59 % (the 32 805-particle dam break's first
-//!   0.2 s: 18.1, 16.8 and 40.7 s);
+//!   0.2 s, before the pair gradients below: 18.1, 16.8 and 40.7 s);
 //! - divergence-free: residual `Dρ_i/Dt`, unknowns the particles whose neighbourhood is
 //!   [`MIN_FILL`] full and those compressing, warm-started with half the last step's, until
 //!   `⟨max(Dρ_i/Dt, 0)⟩ dt / ρ0` is at most `divergence_tolerance`.
@@ -88,6 +88,15 @@
 //! Jacobi iteration let it rise to 0.46-0.48 m. Jacobi on the two-sided residual diverged, and
 //! projected Jacobi (the total `κ` clamped at 0, IISPH's) stalled at 0.038 % after 3 000
 //! iterations.
+//!
+//! The kernel gradients `∇W_ij` of every pair are computed once per step, after the
+//! neighbours, and kept in f32 beside the lists (12 bytes per pair, about 330 per particle):
+//! the positions do not change from the factors and the divergence-free solve at a step's end
+//! to the constant-density solve and the correction of the next, and every iteration reads
+//! them twice. Measured on the 32 805-particle dam break's first 0.2 s: 0.43× the wall time of
+//! evaluating the cubic spline in each pass (3 runs each); f32 moved the column's figures
+//! within their noise (peak compression 0.34 → 0.37 %, layer pressures the same to 0.2 %).
+//! The pair `j, i` stores exactly the negated gradient of `i, j`, so `s J Jᵀ` stays symmetric.
 //!
 //! Every pass is an indexed parallel map that sums each particle's neighbours in ascending
 //! order, and every mean and dot product sums fixed chunks in chunk order, so the state is
@@ -109,8 +118,11 @@
 //! top 0.399 m, mean compression 0.017 %, peak 0.34 %, the floor's load the weight to 0.01 %;
 //! its layer pressures are 1-4 % over `ρ g (H − z)` inside, 3-13 % next to the side walls and
 //! 21-27 % on the floor (the issue asks 1 %: the acceptance test in tests/dfsph.rs stays
-//! ignored). The small dam break of tests/data: mean compression 0.16 %, peak 18 %. Cost: 3.8 +
-//! 1.0 iterations per step on the column, 2.4-2.6 + 1.0 on the 32 805-particle dam break.
+//! ignored). The small dam break of tests/data: mean compression 0.16 %, peak 18 %. Cost, as
+//! the summary line counts it (the constant-density iterations including the correction's):
+//! 3.8 + 1.0 per step on the column; 4.3 + 1.0 on a 32 805-particle dam break
+//! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`), whose 1 s takes 58 s on 2
+//! cores (the former poly6 Jacobi solver: 52 s).
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
@@ -219,6 +231,8 @@ pub(crate) struct Dfsph {
     active: Vec<bool>,
     /// The correction's velocity of the step (module doc), m/s.
     correction: Vec<Vec3>,
+    /// `∇W_ij` of every pair of the lists, per list chunk, in f32 (the module doc).
+    pair_gradients: Vec<PairGradients>,
     /// The wall pseudo-particle's `B_i` (module doc), 1/m, 0 away from the walls.
     wall_gradient: Vec<Vec3>,
     /// `Λ_i`, 0 away from the walls.
@@ -232,39 +246,50 @@ pub(crate) struct Dfsph {
     gather: Vec<f64>,
 }
 
+/// The kernel gradients of one chunk of the neighbour lists, pair by pair, 1/m⁴.
+type PairGradients = Vec<[f32; 3]>;
+
 /// What the passes read of the fluid (fixed during a solve).
 struct Fluid<'a> {
     kernels: &'a Kernels,
     mass: f64,
     rest_density: f64,
     gradient_scale: f64,
-    /// [`super::lattice_cubic_spline_scale`] on the cubic spline.
-    kernel_scale: f64,
     lists: &'a NeighbourLists,
     positions: &'a [Vec3],
     density: &'a [f64],
     wall_gradient: &'a [Vec3],
     wall_volume: &'a [f64],
+    /// `∇W_ij` of every pair, per list chunk ([`Dfsph::pair_gradients`]).
+    gradients: &'a [PairGradients],
+}
+
+impl Fluid<'_> {
+    /// The kernel gradients of particle `i`'s neighbours, in the order of its list.
+    #[inline]
+    fn gradients(&self, i: usize) -> &[[f32; 3]] {
+        let (chunk, range) = self.lists.row_range(i);
+        &self.gradients[chunk][range]
+    }
 }
 
 impl<'a> Fluid<'a> {
     fn new(
         (kernels, params, lists): (&'a Kernels, &FluidParameters, &'a NeighbourLists),
-        kernel_scale: f64,
         (positions, density): (&'a [Vec3], &'a [f64]),
-        (wall_gradient, wall_volume): (&'a [Vec3], &'a [f64]),
+        (wall_gradient, wall_volume, gradients): (&'a [Vec3], &'a [f64], &'a [PairGradients]),
     ) -> Self {
         Fluid {
             kernels,
             mass: params.particle_mass,
             rest_density: params.rest_density,
             gradient_scale: params.pressure_gradient_scale,
-            kernel_scale,
             lists,
             positions,
             density,
             wall_gradient,
             wall_volume,
+            gradients,
         }
     }
 }
@@ -280,13 +305,18 @@ impl Dfsph {
     ) -> R {
         let wall_gradient = std::mem::take(&mut self.wall_gradient);
         let wall_volume = std::mem::take(&mut self.wall_volume);
-        let scale = self.kernel_scale;
+        let gradients = std::mem::take(&mut self.pair_gradients);
         let result = f(
             self,
-            &Fluid::new(shared, scale, particles, (&wall_gradient, &wall_volume)),
+            &Fluid::new(
+                shared,
+                particles,
+                (&wall_gradient, &wall_volume, &gradients),
+            ),
         );
         self.wall_gradient = wall_gradient;
         self.wall_volume = wall_volume;
+        self.pair_gradients = gradients;
         result
     }
 
@@ -323,6 +353,7 @@ impl Dfsph {
             change: Vec::new(),
             active: Vec::new(),
             correction: Vec::new(),
+            pair_gradients: Vec::new(),
             wall_gradient: Vec::new(),
             wall_volume: Vec::new(),
             zero_pressure: Vec::new(),
@@ -589,6 +620,7 @@ impl Solver {
             None => self.walls.clear(),
         }
         let n = particles.len();
+        dfsph.pair_gradients(&self.kernels, self.search.lists(), &particles.position);
         dfsph.prepare(
             n,
             &self.walls,

@@ -8,12 +8,44 @@
 
 use super::{Dfsph, Fluid, Solve, CORRECTION_ITERATIONS, LATTICE_SITES, MIN_FILL};
 use crate::geometry::Vec3;
-use crate::neighbours::CHUNK;
+use crate::kernels::Kernels;
+use crate::neighbours::{NeighbourLists, CHUNK};
 use crate::solver::parameters::{DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS};
 use crate::walls::WallSamples;
 use rayon::prelude::*;
 
 impl Dfsph {
+    /// `∇W_ij` of every pair of `lists` into `self.pair_gradients` (module doc): the positions
+    /// do not change from the end of one step (the factors, the divergence-free solve) to the
+    /// constant-density solve and the correction of the next.
+    pub(super) fn pair_gradients(
+        &mut self,
+        kernels: &Kernels,
+        lists: &NeighbourLists,
+        positions: &[Vec3],
+    ) {
+        let scale = self.kernel_scale;
+        let n = positions.len();
+        self.pair_gradients.resize_with(n.div_ceil(CHUNK), Vec::new);
+        self.pair_gradients
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let end = ((c + 1) * CHUNK).min(n);
+                // The chunk's pairs end where its last row does.
+                chunk.clear();
+                chunk.reserve(lists.row_range(end - 1).1.end);
+                for i in c * CHUNK..end {
+                    let x_i = positions[i];
+                    chunk.extend(lists.neighbours(i).iter().map(|&j| {
+                        let x_ij = x_i - positions[j as usize];
+                        let g = kernels.cubic_spline_gradient(&x_ij, x_ij.norm_squared()) * scale;
+                        [g.x as f32, g.y as f32, g.z as f32]
+                    }));
+                }
+            });
+    }
+
     /// `1 / d_i` of every particle (module doc).
     pub(super) fn factors(&mut self, fluid: &Fluid) {
         let (m, s, rho0) = (fluid.mass, fluid.gradient_scale, fluid.rest_density);
@@ -21,12 +53,10 @@ impl Dfsph {
         // about 30 (m |∇W|)² with m |∇W| of order ρ0 / h.
         let floor = 1e-6 * (rho0 / fluid.kernels.support_radius).powi(2);
         let row = |i: usize| {
-            let x_i = fluid.positions[i];
             let mut sum = Vec3::zeros();
             let mut squares = 0.0;
-            for &j in fluid.lists.neighbours(i) {
-                let x_ij = x_i - fluid.positions[j as usize];
-                let g = gradient(fluid, &x_ij) * m;
+            for g in fluid.gradients(i) {
+                let g = widen(g) * m;
                 sum += g;
                 squares += g.norm_squared();
             }
@@ -300,21 +330,17 @@ fn precondition(z: &mut Vec<f64>, residual: &[f64], factor: &[f64], per_kappa: f
 
 /// The kernel gradient of the solves (module doc: the density's own).
 #[inline(always)]
-fn gradient(fluid: &Fluid, x_ij: &Vec3) -> Vec3 {
-    fluid
-        .kernels
-        .cubic_spline_gradient(x_ij, x_ij.norm_squared())
-        * fluid.kernel_scale
+fn widen(g: &[f32; 3]) -> Vec3 {
+    Vec3::new(g[0] as f64, g[1] as f64, g[2] as f64)
 }
 
 /// `Dρ_i/Dt` (module doc), kg/(m³ s).
 #[inline]
 fn density_rate(fluid: &Fluid, velocities: &[Vec3], i: usize) -> f64 {
-    let (x_i, v_i) = (fluid.positions[i], velocities[i]);
+    let v_i = velocities[i];
     let mut rate = 0.0;
-    for &j in fluid.lists.neighbours(i) {
-        let j = j as usize;
-        rate += (v_i - velocities[j]).dot(&gradient(fluid, &(x_i - fluid.positions[j])));
+    for (&j, g) in fluid.lists.neighbours(i).iter().zip(fluid.gradients(i)) {
+        rate += (v_i - velocities[j as usize]).dot(&widen(g));
     }
     rate * fluid.mass + fluid.rest_density * v_i.dot(&fluid.wall_gradient[i])
 }
@@ -322,14 +348,12 @@ fn density_rate(fluid: &Fluid, velocities: &[Vec3], i: usize) -> f64 {
 /// `v_i += dt a_i` with the pressure accelerations of `kappa` (module doc).
 fn apply_pressure(fluid: &Fluid, kappa: &[f64], dt: f64, velocities: &mut [Vec3]) {
     velocities.par_iter_mut().enumerate().for_each(|(i, v)| {
-        let x_i = fluid.positions[i];
         let k_i = kappa[i];
         let mut sum = Vec3::zeros();
-        for &j in fluid.lists.neighbours(i) {
-            let j = j as usize;
-            let k = k_i + kappa[j];
+        for (&j, g) in fluid.lists.neighbours(i).iter().zip(fluid.gradients(i)) {
+            let k = k_i + kappa[j as usize];
             if k != 0.0 {
-                sum += gradient(fluid, &(x_i - fluid.positions[j])) * k;
+                sum += widen(g) * k;
             }
         }
         let wall = fluid.wall_gradient[i] * (k_i * fluid.rest_density);
