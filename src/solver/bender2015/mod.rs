@@ -149,16 +149,16 @@ const CORRECTION_ITERATIONS: u32 = 2;
 /// Lattice sites within `h = 2 s` of a site, itself included (r² < 4 s²: 1 + 6 + 12 + 8).
 const LATTICE_SITES: f64 = 27.0;
 
-/// The divergence-free solve leaves out particles whose neighbourhood is less full than this:
-/// `(n_i + 1) / 27 + Λ_i`, `n_i` the fluid neighbours and `Λ_i` the walls' volume (a particle on
+/// The divergence-free solve's unknowns are the particles whose neighbourhood is at least this
+/// full (and those compressing): `(n_i + 1) / 27 + Λ_i`, `n_i` the fluid neighbours and `Λ_i` the walls' volume (a particle on
 /// the floor counts its wall). SPlisHSPlasH's rule is fewer than 20 neighbours of its 27 at the
 /// same support: 20 / 27 = 0.74.
 pub const MIN_FILL: f64 = 0.75;
 
-/// Which of the two pressure solves.
+/// Which solve of a step (the module doc: the correction moves particles, it is no pressure).
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Solve {
-    /// The constant-density solve (the density error).
+    /// The constant-density solve (the density's rate under the last step's pressures).
     Density,
     /// The divergence-free solve (the density's rate of change).
     Divergence,
@@ -185,12 +185,13 @@ impl Solve {
     }
 }
 
-/// What the two solves of one step did.
+/// What the solves of one step did (the correction counted with the constant-density solve).
 #[derive(Copy, Clone, Debug, Default, PartialEq)]
 pub struct SolveReport {
     pub density_iterations: u32,
     pub divergence_iterations: u32,
-    /// The mean predicted compression the constant-density solve reached, `⟨r⟩ / ρ0`.
+    /// The mean predicted compression the step reached, `⟨r⟩ / ρ0`: the larger of the
+    /// constant-density solve's and the correction's.
     pub density_error: f64,
     /// The divergence-free solve's `⟨r⟩ dt / ρ0`.
     pub divergence_error: f64,
