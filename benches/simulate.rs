@@ -1,7 +1,8 @@
 //! `simulate` end to end, as a user runs it (the real binaries, frames written): the paper's
 //! Table 1 (steps per second for the cuboid and the city with each collision method, and the
 //! grid's precomputation time) and the throughput of a dam break at 10 k, 100 k and 1 M
-//! particles. Prints figures, asserts no timing. `cargo bench --bench simulate`
+//! particles, and DFSPH beside WCSPH on a 32 768-particle dam break (after SPlisHSPlasH's
+//! DamBreakModel). Prints figures, asserts no timing. `cargo bench --bench simulate`
 //! (`-- --quick`: Table 1 only, shorter runs; `-- --no-million`: skip the 1 M run). Run without
 //! `--bench` (as `cargo test --all-targets`, i.e. `make test`, does) it is a smoke test of a few
 //! seconds: the same code on runs of a few steps.
@@ -300,6 +301,79 @@ fn walls(dir: &Path, mode: Mode) {
     }
 }
 
+/// The box tank of [`solvers`], `size` m from the origin, as OBJ (outward normals, Z up).
+fn tank_obj(size: [f64; 3]) -> String {
+    let [x, y, z] = size;
+    let mut text = String::new();
+    for (a, b, c) in [(0.0, 0.0, 0.0), (x, 0.0, 0.0), (x, y, 0.0), (0.0, y, 0.0)]
+        .into_iter()
+        .chain([(0.0, 0.0, z), (x, 0.0, z), (x, y, z), (0.0, y, z)])
+    {
+        text += &format!("v {a} {b} {c}\n");
+    }
+    for face in [
+        [1, 4, 3],
+        [1, 3, 2],
+        [5, 6, 7],
+        [5, 7, 8],
+        [1, 2, 6],
+        [1, 6, 5],
+        [4, 8, 7],
+        [4, 7, 3],
+        [1, 5, 8],
+        [1, 8, 4],
+        [2, 3, 7],
+        [2, 7, 6],
+    ] {
+        text += &format!("f {} {} {}\n", face[0], face[1], face[2]);
+    }
+    text
+}
+
+/// DFSPH beside WCSPH on one dam break after SPlisHSPlasH's DamBreakModel: a block of
+/// 32 × 32 × 32 particles (s = 0.03 m, 0.96 m a side) released in a 3.2 × 0.96 × 1.6 m tank,
+/// the volume-map walls, `duration` s simulated; each solver's steps, iterations and wall time.
+fn solvers(dir: &Path, duration: f64) {
+    let (s, h) = (0.03, 0.06);
+    let mesh = dir.join("solvers_tank.obj");
+    std::fs::write(&mesh, tank_obj([3.2, 0.96, 1.6])).unwrap();
+    let grid = dir.join("solvers_tank.grid");
+    let h_text = h.to_string();
+    let map_args = [
+        "--support-radius",
+        h_text.as_str(),
+        "--fluid-side",
+        "inside",
+    ];
+    preprocess_with(&mesh, "z", s, h, &grid, &map_args);
+    // At least two frames after the first, whatever the duration (the smoke test's is short).
+    let fps = (2.0 / duration).max(25.0);
+    for kind in ["wcsph", "dfsph"] {
+        let text = format!(
+            "[simulation]\nduration = {duration}\nfps = {fps}\nparticle_spacing = {s}\n\n\
+             [domain]\nmin = [-0.1, -0.1, -0.1]\nmax = [3.3, 1.06, 1.7]\n\n\
+             [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.96, 0.96, 0.96]\n\n\
+             [solver]\nkind = \"{kind}\"\n\n\
+             [model]\nmesh = \"{}\"\nup_axis = \"z\"\nfluid_side = \"inside\"\n\n\
+             [collision]\nmethod = \"volume-map\"\n",
+            mesh.display()
+        );
+        let scene = dir.join(format!("solvers_{kind}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let (t, sm) = simulate(&scene, &grid, &dir.join(format!("solvers_{kind}")));
+        let line = t.stderr.lines().rfind(|l| l.starts_with("simulate:"));
+        // "DFSPH a + b iterations per step": the words before "iterations per step".
+        let iterations = line
+            .and_then(|l| l.find("DFSPH ").map(|i| &l[i + 6..]))
+            .and_then(|rest| rest.split(" iterations").next())
+            .unwrap_or("-");
+        println!(
+            "| {kind} | {} | {} | {iterations} | {:.2} | {:.2} |",
+            sm.particles, sm.steps, t.wall, t.user
+        );
+    }
+}
+
 /// A dam break of about `target` particles: the cuboid scene's column at a spacing that gives
 /// that count, `steps` steps long (adaptive, dt ≈ 0.4 h / c at rest).
 fn throughput(dir: &Path, target: f64, steps: u32) {
@@ -348,6 +422,19 @@ fn main() {
     );
     table1(dir.path(), mode);
     walls(dir.path(), mode);
+    println!(
+        "\nSolvers: a 32 × 32 × 32 block released in a tank (SPlisHSPlasH's DamBreakModel; the issue's aim: DFSPH's 1 s in at most 8 s on 2 cores)"
+    );
+    println!("| solver | particles | steps | iterations per step (constant-density + divergence-free) | wall s | user CPU s |");
+    println!("|---|---|---|---|---|---|");
+    solvers(
+        dir.path(),
+        match mode {
+            Mode::Full => 1.0,
+            Mode::Quick => 0.2,
+            Mode::Smoke => 0.004,
+        },
+    );
     if mode == Mode::Quick {
         return;
     }
