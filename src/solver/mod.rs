@@ -494,7 +494,7 @@ impl Solver {
                 None => self.walls.clear(),
             }
         } else {
-            self.summation_density(particles, walls, 1.0);
+            self.summation_density(particles, walls);
         }
         let lists = self.search.lists();
         self.acceleration.resize(particles.len(), Vec3::zeros());
@@ -585,14 +585,8 @@ impl Solver {
         Ok(())
     }
 
-    /// Eq 4 with the walls' share (their samples taken here; their volume times
-    /// `wall_volume_scale`) and the equation of state.
-    fn summation_density(
-        &mut self,
-        particles: &mut Particles,
-        walls: Option<&dyn WallModel>,
-        wall_volume_scale: f64,
-    ) {
+    /// Eq 4 with the walls' share (their samples taken here) and the equation of state.
+    fn summation_density(&mut self, particles: &mut Particles, walls: Option<&dyn WallModel>) {
         muller2003::density_and_pressure(
             &self.params,
             &self.kernels,
@@ -606,7 +600,7 @@ impl Solver {
                 walls.sample(&particles.position, &mut self.walls);
                 crate::walls::add_density(
                     &self.walls,
-                    (self.params.rest_density, wall_volume_scale),
+                    self.params.rest_density,
                     &self.params.equation_of_state,
                     &mut particles.density,
                     &mut particles.pressure,

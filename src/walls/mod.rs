@@ -96,18 +96,17 @@ pub struct FluidState<'a> {
     pub correction: Option<&'a [nalgebra::Matrix3<f64>]>,
 }
 
-/// Step 2 of the module doc: the wall's share of the density (times `volume_scale`: 1, or
-/// DFSPH's lattice calibration of the walls' volume), and the pressure again.
+/// Step 2 of the module doc: the wall's share of the density, and the pressure again.
 pub fn add_density(
     samples: &WallSamples,
-    (rest_density, volume_scale): (f64, f64),
+    rest_density: f64,
     equation_of_state: &EquationOfState,
     density: &mut [f64],
     pressure: &mut [f64],
 ) {
     for (&i, fields) in samples.particle.iter().zip(&samples.fields) {
         let i = i as usize;
-        density[i] += volume_scale * bender2019::density(fields, rest_density);
+        density[i] += bender2019::density(fields, rest_density);
         pressure[i] = equation_of_state.pressure(density[i], rest_density);
     }
 }

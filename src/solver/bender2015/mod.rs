@@ -261,7 +261,7 @@ struct Fluid<'a> {
     density: &'a [f64],
     wall_gradient: &'a [Vec3],
     wall_volume: &'a [f64],
-    /// `∇W_ij` of every pair, per list chunk ([`Dfsph::pair_gradients`]).
+    /// `∇W_ij` of every pair, per list chunk ([`Dfsph::fluid_density_and_gradients`]).
     gradients: &'a [PairGradients],
 }
 
@@ -421,9 +421,8 @@ impl Dfsph {
     }
 
     /// Sizes the per-particle buffers to `n` particles (new particles start without pressure)
-    /// and spreads the wall samples over them: `Λ_i`, the pseudo-particle's `V_b ∇W_ib`, and
-    /// its density in place of the volume map's `β ρ0 Λ_i` (added by the density pass) in
-    /// `density`.
+    /// and spreads the wall samples over them: `Λ_i`, the pseudo-particle's gradient `B_i`,
+    /// and its density added to the fluid's in `density`.
     fn prepare(
         &mut self,
         n: usize,
@@ -476,25 +475,6 @@ impl Dfsph {
                 self.wall_gradient[i] = fields.gradient * beta;
             }
         }
-    }
-
-    /// The fluid's share of the density, `ρ_i = Σ_j m c W_ij` (the particle itself
-    /// included), into `density`.
-    fn fluid_density(
-        &self,
-        (kernels, mass, lists): (&Kernels, f64, &NeighbourLists),
-        positions: &[Vec3],
-        density: &mut [f64],
-    ) {
-        let (own, scaled_mass) = (kernels.cubic_spline(0.0), mass * self.kernel_scale);
-        density.par_iter_mut().enumerate().for_each(|(i, rho)| {
-            let x_i = positions[i];
-            let mut sum = own;
-            for &j in lists.neighbours(i) {
-                sum += kernels.cubic_spline((x_i - positions[j as usize]).norm());
-            }
-            *rho = sum * scaled_mass;
-        });
     }
 }
 
@@ -607,7 +587,7 @@ impl Solver {
         divergence_dt: Option<f64>,
     ) -> Result<Option<(u32, f64, bool)>, SolverError> {
         self.neighbours(particles, |order| dfsph.permute(order))?;
-        dfsph.fluid_density(
+        dfsph.fluid_density_and_gradients(
             (
                 &self.kernels,
                 self.params.particle_mass,
@@ -621,7 +601,6 @@ impl Solver {
             None => self.walls.clear(),
         }
         let n = particles.len();
-        dfsph.pair_gradients(&self.kernels, self.search.lists(), &particles.position);
         dfsph.prepare(
             n,
             &self.walls,

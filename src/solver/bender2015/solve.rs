@@ -15,33 +15,41 @@ use crate::walls::WallSamples;
 use rayon::prelude::*;
 
 impl Dfsph {
-    /// `∇W_ij` of every pair of `lists` into `self.pair_gradients` (module doc): the positions
-    /// do not change from the end of one step (the factors, the divergence-free solve) to the
-    /// constant-density solve and the correction of the next.
-    pub(super) fn pair_gradients(
+    /// In one pass over the pairs of `lists`: the fluid's share of the density,
+    /// `ρ_i = Σ_j m c W_ij` (the particle itself included), into `density`, and `∇W_ij` of
+    /// every pair into `self.pair_gradients` (module doc: the positions do not change from the
+    /// end of one step, the factors and the divergence-free solve, to the constant-density
+    /// solve and the correction of the next).
+    pub(super) fn fluid_density_and_gradients(
         &mut self,
-        kernels: &Kernels,
-        lists: &NeighbourLists,
+        (kernels, mass, lists): (&Kernels, f64, &NeighbourLists),
         positions: &[Vec3],
+        density: &mut [f64],
     ) {
         let scale = self.kernel_scale;
+        let (own, scaled_mass) = (kernels.cubic_spline(0.0), mass * scale);
         let n = positions.len();
         self.pair_gradients.resize_with(n.div_ceil(CHUNK), Vec::new);
         self.pair_gradients
             .par_iter_mut()
+            .zip(density.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, chunk)| {
-                let end = ((c + 1) * CHUNK).min(n);
+            .for_each(|(c, (chunk, densities))| {
+                let start = c * CHUNK;
                 // The chunk's pairs end where its last row does.
                 chunk.clear();
-                chunk.reserve(lists.row_range(end - 1).1.end);
-                for i in c * CHUNK..end {
+                chunk.reserve(lists.row_range(start + densities.len() - 1).1.end);
+                for (i, rho) in (start..).zip(densities.iter_mut()) {
                     let x_i = positions[i];
-                    chunk.extend(lists.neighbours(i).iter().map(|&j| {
+                    let mut sum = own;
+                    for &j in lists.neighbours(i) {
                         let x_ij = x_i - positions[j as usize];
-                        let g = kernels.cubic_spline_gradient(&x_ij, x_ij.norm_squared()) * scale;
-                        [g.x as f32, g.y as f32, g.z as f32]
-                    }));
+                        let r_sq = x_ij.norm_squared();
+                        sum += kernels.cubic_spline(r_sq.sqrt());
+                        let g = kernels.cubic_spline_gradient(&x_ij, r_sq) * scale;
+                        chunk.push([g.x as f32, g.y as f32, g.z as f32]);
+                    }
+                    *rho = sum * scaled_mass;
                 }
             });
     }
@@ -132,7 +140,7 @@ impl Dfsph {
         // is the correction's (module doc).
         let rate_only = solve == Solve::Density;
         let which = if rate_only {
-            Residual::Rate(dt)
+            Residual::Rate
         } else {
             Residual::Total(solve)
         };
@@ -256,7 +264,7 @@ impl Dfsph {
                     fluid.density[i] + dt * rate - rho0
                 }
                 Residual::Total(Solve::Divergence) => rate,
-                Residual::Rate(dt) => dt * rate,
+                Residual::Rate => dt * rate,
             }
         };
         self.residual
@@ -290,7 +298,7 @@ enum Residual {
     Total(Solve),
     /// `dt Dρ/Dt` alone: the constant-density solve's, the density error being the
     /// correction's.
-    Rate(f64),
+    Rate,
 }
 
 /// `a · b`, summed over fixed chunks in chunk order (the same bytes at any thread count).
