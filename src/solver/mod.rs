@@ -44,11 +44,12 @@ mod timestep;
 pub use bender2015::{Solve, SolveReport, MIN_FILL};
 pub use parameters::{
     lattice_cubic_gradient_scale, lattice_cubic_spline_scale, lattice_gradient_scale,
-    lattice_wall_volume_scale, particle_mass_for_spacing, DensityModel, DfsphSettings,
-    FluidParameters, SolverKind, SurfaceTension, TimeStepping, DEFAULT_ARTIFICIAL_VISCOSITY,
-    DEFAULT_CFL, DEFAULT_DENSITY_TOLERANCE, DEFAULT_DFSPH_CFL, DEFAULT_DIVERGENCE_TOLERANCE,
-    DEFAULT_FORCE_FACTOR, DEFAULT_MAX_ITERATIONS, DEFAULT_MAX_TIME_STEP, DEFAULT_MIN_TIME_STEP,
-    DENSITY_MIN_ITERATIONS, DIVERGENCE_MIN_ITERATIONS,
+    lattice_wall_gradient_scale, lattice_wall_volume_scale, particle_mass_for_spacing,
+    DensityModel, DfsphSettings, FluidParameters, SolverKind, SurfaceTension, TimeStepping,
+    DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL, DEFAULT_DENSITY_TOLERANCE, DEFAULT_DFSPH_CFL,
+    DEFAULT_DIVERGENCE_TOLERANCE, DEFAULT_FORCE_FACTOR, DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MAX_TIME_STEP, DEFAULT_MIN_TIME_STEP, DENSITY_MIN_ITERATIONS,
+    DIVERGENCE_MIN_ITERATIONS,
 };
 
 use crate::cli::{Classify, ExitKind};
@@ -208,13 +209,14 @@ impl Solver {
         }
         let h = self.params.support_radius;
         let beta = lattice_wall_volume_scale(particle_spacing, h);
+        let gamma = lattice_wall_gradient_scale(particle_spacing, h);
         let scale = lattice_cubic_spline_scale(particle_spacing, h);
         // The wall pseudo-particle sits at the nearest surface point (bender2015's doc).
         self.walls.with_surface = true;
         self.dfsph = Some(Box::new(bender2015::Dfsph::new(
             settings,
             particle_spacing,
-            (beta, scale),
+            (beta, gamma, scale),
         )?));
         Ok(self)
     }

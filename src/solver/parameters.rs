@@ -167,6 +167,35 @@ pub fn lattice_wall_volume_scale(spacing: f64, support_radius: f64) -> f64 {
     deficit / volume
 }
 
+/// The factor `γ` on the volume map's gradient `G` (the spiky kernel's, the grid's) that gives
+/// DFSPH's cubic spline the wall's share of a lattice layer's gradient sum half a spacing from
+/// a flat wall: `γ |G(s/2)| = (m c / ρ0) Σ_{k < 0} |∇W_cubic|_z`, the sum over the lattice's
+/// sites beyond the wall (the fluid sites' sum with the opposite sign, so that a pressure
+/// mirrored into the wall balances the layer's own). `|G(d)| = (1.5 / h) b⁴ (4 a + 1)`,
+/// `a = d / h`, `b = 1 − a` (the volume map's half-space field). At `h = 2 s`, `γ = 1.0746`:
+/// the lattice's wall sites carry 0.510 / s against the map's 0.475 / s. NaN unless both lengths
+/// are positive and finite.
+pub fn lattice_wall_gradient_scale(spacing: f64, support_radius: f64) -> f64 {
+    let (s, h) = (spacing, support_radius);
+    let Some((kernels, sites)) = lattice_sites(s, h) else {
+        return f64::NAN;
+    };
+    let (mut cubic_sum, mut wall) = (0.0, 0.0);
+    for &(k, r_sq) in &sites {
+        cubic_sum += kernels.cubic_spline(r_sq.sqrt());
+        if k < 0 {
+            // |∂W/∂z| at the site `k s` below: the gradient's factor times the offset's z.
+            let z = Vec3::new(0.0, 0.0, k as f64 * s);
+            wall += kernels.cubic_spline_gradient(&z, r_sq).norm();
+        }
+    }
+    // m c / ρ0 = (1 / Σ W_poly6) (Σ W_poly6 / Σ W_cubic), the calibrated mass and scale.
+    let wall = wall / cubic_sum;
+    let a = 0.5 * s / h;
+    let b = 1.0 - a;
+    wall / (1.5 / h * b.powi(4) * (4.0 * a + 1.0))
+}
+
 /// `1 / M`, `M = (m / ρ0) Σ_j (−f(r_j²)) z_j²` over the lattice, `f` the gradient's factor
 /// (`∇W = f r⃗`).
 fn lattice_moment_scale(
@@ -632,6 +661,47 @@ mod tests {
                 "s {s}: a_z {} (−g {})",
                 a[2],
                 -g
+            );
+        }
+    }
+
+    /// A lattice layer half a spacing from a flat wall: its fluid sites' gradient sum
+    /// `(m c / ρ0) Σ_{k ≥ 0} ∇W_z` and `γ G_z(s/2)`, the volume map's spiky gradient integrated
+    /// here by the midpoint rule over planes (`∫_d^h 30 z (h − z)³ / h⁶ dz`, the plane integral
+    /// of `∂W_spiky/∂z` in closed form), cancel.
+    #[test]
+    fn the_wall_gradient_scale_balances_a_layer_half_a_spacing_from_a_wall() {
+        for (s, h) in [(0.02, 0.04), (0.01, 0.025)] {
+            let rho0 = 1000.0;
+            let mass = particle_mass_for_spacing(rho0, s, h);
+            let c = lattice_cubic_spline_scale(s, h);
+            let fluid: f64 = sites(s, h)
+                .iter()
+                .filter(|x| x[2] >= 0.0)
+                .map(|x| {
+                    let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+                    // ∇W_ij with x_i − x_j = −x.
+                    if r > 0.0 {
+                        mass / rho0 * c * cubic_derivative(r, h) / r * (-x[2])
+                    } else {
+                        0.0
+                    }
+                })
+                .sum();
+            let n = 200_000;
+            let (a, dz) = (0.5 * s, (h - 0.5 * s) / n as f64);
+            let wall: f64 = (0..n)
+                .map(|q| {
+                    let z = a + (q as f64 + 0.5) * dz;
+                    30.0 * z * (h - z).powi(3) / h.powi(6) * dz
+                })
+                .sum();
+            // The fluid's sum points away from the wall (+z), the wall's into it.
+            let total = fluid - lattice_wall_gradient_scale(s, h) * wall;
+            // The midpoint rule errs by O(dz²) ~ 1e-11 relative here.
+            assert!(
+                total.abs() < 1e-9 * fluid.abs(),
+                "s {s}, h {h}: fluid {fluid}, total {total}"
             );
         }
     }

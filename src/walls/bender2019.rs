@@ -165,23 +165,20 @@ impl<'a> VolumeMapWalls<'a> {
         Some((solid, object))
     }
 
-    /// The distance from `p` to the nearest surface point and the unit normal there into the
-    /// fluid (infinite distance where the grid has no answer). The normal is the direction
-    /// from the nearest point to `p` (exact at edges and corners, where the feature's
-    /// pseudonormal is only an average), the feature's normal when `p` is on the surface or in
-    /// the solid (distance 0 then).
-    fn surface(&self, p: &Vec3) -> (f64, Vec3) {
+    /// The distance from `p` to the nearest surface point (infinite where the grid has no
+    /// answer; 0 when `p` is on the surface or in the solid).
+    fn surface_distance(&self, p: &Vec3) -> f64 {
         let Some(q) = self.grid.query(p) else {
-            return (f64::INFINITY, Vec3::zeros());
+            return f64::INFINITY;
         };
-        let (signed, normal) = match self.side {
-            FluidSide::Outside => (q.signed_distance, q.normal),
-            FluidSide::Inside => (-q.signed_distance, -q.normal),
+        let signed = match self.side {
+            FluidSide::Outside => q.signed_distance,
+            FluidSide::Inside => -q.signed_distance,
         };
         if signed > 1e-9 * self.map.support_radius() {
-            (q.distance, (p - q.closest_point) / q.distance)
+            q.distance
         } else {
-            (0.0, normal)
+            0.0
         }
     }
 }
@@ -190,14 +187,14 @@ impl WallModel for VolumeMapWalls<'_> {
     fn sample(&self, positions: &[Vec3], samples: &mut WallSamples) {
         samples.clear();
         let with_surface = samples.with_surface;
-        type Found = (u32, WallFields, u32, Option<(f64, Vec3)>);
+        type Found = (u32, WallFields, u32, Option<f64>);
         let found: Vec<Found> = positions
             .par_iter()
             .enumerate()
             .with_min_len(256)
             .filter_map(|(i, p)| {
                 let (fields, object) = self.fields_and_object(p)?;
-                let surface = with_surface.then(|| self.surface(p));
+                let surface = with_surface.then(|| self.surface_distance(p));
                 Some((i as u32, fields, object, surface))
             })
             .collect();
@@ -205,9 +202,8 @@ impl WallModel for VolumeMapWalls<'_> {
             samples.particle.push(i);
             samples.fields.push(fields);
             samples.object.push(object);
-            if let Some((distance, normal)) = surface {
+            if let Some(distance) = surface {
                 samples.distance.push(distance);
-                samples.normal.push(normal);
             }
         }
     }

@@ -37,14 +37,12 @@ pub struct WallSamples {
     pub fields: Vec<WallFields>,
     /// The model object whose face is nearest the particle (index into the model's objects).
     pub object: Vec<u32>,
-    /// Whether [`WallModel::sample`] fills `distance` and `normal` (a grid query per sample:
+    /// Whether [`WallModel::sample`] fills `distance` (a grid query per sample:
     /// only DFSPH's wall pseudo-particle needs them, WCSPH leaves this off and pays nothing).
     pub with_surface: bool,
     /// With `with_surface`: the particle's distance to the nearest surface point, m (0 for a
     /// particle in the solid; infinite where the grid has no answer).
     pub distance: Vec<f64>,
-    /// With `with_surface`: the unit normal at the nearest surface point, into the fluid.
-    pub normal: Vec<Vec3>,
     /// Scratch of [`add_forces`]: each sample's wall acceleration, m/s².
     accelerations: Vec<Vec3>,
 }
@@ -55,7 +53,6 @@ impl WallSamples {
         self.fields.clear();
         self.object.clear();
         self.distance.clear();
-        self.normal.clear();
     }
 
     pub fn len(&self) -> usize {
@@ -70,7 +67,7 @@ impl WallSamples {
 /// A wall model the solver's passes add to their sums.
 pub trait WallModel: Sync {
     /// Fills `samples` (cleared first) with every particle within reach of a wall, with the
-    /// nearest surface point's distance and normal when `samples.with_surface` asks.
+    /// nearest surface point's distance when `samples.with_surface` asks.
     fn sample(&self, positions: &[Vec3], samples: &mut WallSamples);
 
     /// How many objects the loads are reported for (at least 1: the whole model).

@@ -32,31 +32,42 @@
 //!
 //! Equations (`m` the particle mass, `∇W_ij` the scaled cubic spline's gradient, `s` the
 //! pressure-gradient scale of [`super::lattice_cubic_gradient_scale`], 0.9803 at `h = 2 s_p`):
-//! - the walls, after SPlisHSPlasH's volume maps with DFSPH: ONE pseudo-particle per fluid
-//!   particle at the nearest surface point, distance `d` and direction `n` from the grid's
-//!   nearest-face query (taken by the walls' sampling only for DFSPH); its density
+//! - the walls' density, after SPlisHSPlasH's volume maps with DFSPH: ONE pseudo-particle per
+//!   fluid particle at the nearest surface point, at the distance `d` of the grid's
+//!   nearest-face query (taken by the walls' sampling only for DFSPH), of density
 //!   `ρ_b = ρ0 β Λ_i ((h − d) / (h − s_p/2))^k`, `β` of [`super::lattice_wall_volume_scale`]
 //!   (the cubic spline's deficit at a lattice layer half a spacing from a flat wall over the
 //!   volume map's `Λ` there: 0.69 at `h = 2 s_p`), so the initial lattice's wall layer starts
-//!   at ρ0; `k` = [`WALL_PROFILE_POWER`]. Its gradient `B_i = ∇ρ_b / ρ0 =
-//!   β ((h − d)/(h − s_p/2))^k G_i + (k β Λ_i / (h − s_p/2)) ((h − d)/(h − s_p/2))^(k−1) (−n)`,
-//!   `n = −G_i/|G_i|` (the volume map's direction, smooth at edges and corners; the nearest
-//!   face's normal where `G_i = 0`), `G_i` the volume map's gradient. The profile must rise
-//!   faster than the fluid's own sum falls as a particle nears the wall (0.515 ρ0 / s_p at a
-//!   lattice layer), or the constraint cannot repel it: measured on the column, with the volume
-//!   map's own `β ρ0 Λ` the column boiled at 2-3 m/s; with `ρ_b` as a function of `d` alone
-//!   particles at edges and corners were driven into the walls. Why `k = 5`, measured on the
-//!   column at rest (the last second of 2 s): `k` = 3, 5, 7, 10 left the floor layer's pressure
-//!   +40, +25, +23, +18 % over `ρ g (H − z)` and peaked the density at 0.59, 0.40, 0.79, 2.1 %:
-//!   steeper walls carry their layer better and spike the density of the particles that close
-//!   in on them;
-//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest): `J v`, `J`
-//!   the density's gradient;
+//!   at ρ0; `k` = [`WALL_PROFILE_POWER`]. The profile must rise faster than the fluid's own
+//!   sum falls as a particle nears the wall (0.515 ρ0 / s_p at a lattice layer), or the
+//!   density correction cannot repel it. Measured on the column at rest (the last second of
+//!   2 s, the pressures below): with the volume map's own `β ρ0 Λ` the layers were off by 10 %
+//!   (interior) and 16 % (walls) of `ρ g H`; `k` = 2, 3, 4, 5, 6, 8 left them off by 4.4 / 5.8,
+//!   5.4 / 5.2, 2.9 / 0.8, 3.6 / 1.0, 3.1 / 0.9, 3.8 / 2.1 % and peaked the density at 3.0,
+//!   3.2, 0.60, 0.44, 0.37, 3.8 %;
+//! - the walls' pressure: the particle's own mirrored into the wall (`p_b = p_i`, the pair
+//!   form's `κ_i + κ_b = 2 κ_i`) plus its hydrostatic extrapolation (Adami, Hu & Adams 2012,
+//!   `p_b = p_i + ρ0 g·(x_b − x_i)`, as the WCSPH walls of `walls::bender2019`): the term
+//!   `−s κ_i ρ0 B_i` below with `B_i = 2 γ G_i`, `G_i` the volume map's gradient and `γ` of
+//!   [`super::lattice_wall_gradient_scale`] (1.0746 at `h = 2 s_p`, so that on the lattice
+//!   the mirrored term cancels a layer's fluid sum `2 κ_i S_i` as the missing sites would),
+//!   and `−M_i g` with the non-pressure accelerations, `M_i` the volume map's moment (exact,
+//!   unscaled, as WCSPH's). Measured on the column: the single `κ_i` on the profile's
+//!   gradient (the earlier increment) left the floor's layer +21-27 % over `ρ g (H − z)` and
+//!   the side walls' +3-13 %; the mirror without the extrapolation 6 % (interior) and 14 %
+//!   (walls), with the density at 1.1 % mean; with it 3.6 % and 0.95 %, the density at 0.024 %
+//!   mean; with `M` scaled up to the lattice's share (1.204) 4.5 % and 3.9 %; `γ` 7 % lower
+//!   or higher (2.0 or 2.3 in place of 2.149 on `G`) 2.5 / 3.7 % and 5.9 / 5.4 %;
+//! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest): `J v`. The
+//!   walls' term is the mirrored pressure's work conjugate (twice the wall's own, as the WCSPH
+//!   walls' continuity density), not the gradient of `ρ_b`: at a lattice layer
+//!   `ρ0 |B_i| = 1.02 ρ0 / s_p` against `|∇ρ_b| = 0.83 ρ0 / s_p`, so the solves predict the
+//!   density a particle gains nearing a wall within 25 % (the correction's residual is the
+//!   density itself, every step);
 //! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
-//!   `a_i = −s (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i ρ0 B_i) = −s (Jᵀ κ)_i`, the transpose of the
-//!   density's gradient (the consistent projection, SPlisHSPlasH's form; the wall's term with
-//!   the particle's own `κ_i` once). The scale on both terms keeps the solves' operator
-//!   `s J Jᵀ` symmetric, which the conjugate gradients need;
+//!   `a_i = −s (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i ρ0 B_i) = −s (Jᵀ κ)_i`, the transpose of `J`
+//!   (the consistent projection, SPlisHSPlasH's form). The scale on both terms keeps the
+//!   solves' operator `s J Jᵀ` symmetric, which the conjugate gradients need;
 //! - the factor `d_i = s (|S_i + ρ0 B_i|² + Σ_j |m ∇W_ij|²)`, `S_i = Σ_j m ∇W_ij`: the
 //!   diagonal of `s J Jᵀ`, the preconditioner (0 where `d_i` is not positive: a particle
 //!   without neighbours).
@@ -111,18 +122,18 @@
 //! length doubled the floor's load in one step and left a third in the next.
 //!
 //! Loads: the walls' pressure forces of the two solves, `m s K_i ρ0 B_i` per sample (`K_i`
-//! the solve's total `κ_i`), plus the walls' friction.
+//! the solve's total `κ_i`), plus the walls' non-pressure pass: `−m M_i g` and the friction.
 //!
-//! Status (issue 11, third increment), measured: the 0.4 m hydrostatic column (10 particles
+//! Status (issue 11, fourth increment), measured: the 0.4 m hydrostatic column (10 particles
 //! across, `artificial_viscosity = 0.05`, the last second of 2 s) settles at 0.008 m/s rms,
-//! top 0.399 m, mean compression 0.017 %, peak 0.34 %, the floor's load the weight to 0.01 %;
-//! its layer pressures are 1-4 % over `ρ g (H − z)` inside, 3-13 % next to the side walls and
-//! 21-27 % on the floor (the issue asks 1 %: the acceptance test in tests/dfsph.rs stays
-//! ignored). The small dam break of tests/data: mean compression 0.16 %, peak 18 %. Cost, as
+//! top 0.401 m, mean compression 0.024 %, peak 0.44 %, the floor's load the weight to 0.01 %;
+//! its layer pressures next to the walls are within 0.95 % of `ρ g H` of `ρ g (H − z)`, inside
+//! up to 3.6 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
+//! ignored). The small dam break of tests/data: mean compression 0.14 %, peak 21 %. Cost, as
 //! the summary line counts it (the constant-density iterations including the correction's):
-//! 3.8 + 1.0 per step on the column; 4.3 + 1.0 on a 32 805-particle dam break
-//! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`), whose 1 s takes 58 s on 2
-//! cores (the former poly6 Jacobi solver: 52 s).
+//! 3.6 + 1.0 per step on the column; 4.2 + 1.0 on a 32 805-particle dam break
+//! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`; frames' mean compression
+//! 0.074 %, peak 9.7 %), whose 1 s takes 66 s on 2 cores.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
@@ -208,6 +219,8 @@ pub(crate) struct Dfsph {
     spacing: f64,
     /// β of [`super::lattice_wall_volume_scale`] on the walls' volume (the pseudo-particle's).
     wall_volume_scale: f64,
+    /// γ of [`super::lattice_wall_gradient_scale`] on the volume map's gradient.
+    wall_gradient_scale: f64,
     /// `c` of [`super::lattice_cubic_spline_scale`].
     kernel_scale: f64,
     /// `1 / d_i`, m⁸/kg².
@@ -324,7 +337,7 @@ impl Dfsph {
     pub fn new(
         settings: DfsphSettings,
         spacing: f64,
-        (wall_volume_scale, kernel_scale): (f64, f64),
+        (wall_volume_scale, wall_gradient_scale, kernel_scale): (f64, f64, f64),
     ) -> Result<Self, SolverError> {
         settings
             .validate()
@@ -342,6 +355,7 @@ impl Dfsph {
             settings,
             spacing,
             wall_volume_scale,
+            wall_gradient_scale,
             kernel_scale,
             factor: Vec::new(),
             kappa: Vec::new(),
@@ -442,38 +456,28 @@ impl Dfsph {
         self.wall_volume.clear();
         self.wall_volume.resize(n, 0.0);
         let beta = self.wall_volume_scale;
+        // The pressure mirrored into the wall (module doc): the pair's `κ_i + κ_b = 2 κ_i`.
+        let mirror = 2.0 * self.wall_gradient_scale;
         let surface = walls.distance.len() == walls.len();
         let reference = h - 0.5 * self.spacing;
         for (k, (&i, fields)) in walls.particle.iter().zip(&walls.fields).enumerate() {
             let (i, volume) = (i as usize, fields.volume * beta);
             self.wall_volume[i] = volume;
+            self.wall_gradient[i] = fields.gradient * mirror;
             let distance = if surface {
                 walls.distance[k]
             } else {
                 f64::INFINITY
             };
-            if distance.is_finite() {
-                // The pseudo-particle (module doc): `ρ_b = ρ0 β Λ ((h − d) / (h − s/2))^k`;
-                // `B_i` its gradient over ρ0.
-                let d = distance.min(h);
-                let ratio = (h - d) / reference;
-                let slope = ratio.powi(WALL_PROFILE_POWER - 1);
-                let profile = slope * ratio;
-                density[i] += rho0 * volume * profile;
-                let g = fields.gradient.norm();
-                let n = if g > 0.0 {
-                    -fields.gradient / g
-                } else {
-                    walls.normal[k]
-                };
-                self.wall_gradient[i] = fields.gradient * (beta * profile)
-                    - n * (f64::from(WALL_PROFILE_POWER) * volume * slope / reference);
+            // The pseudo-particle's density (module doc), `ρ0 β Λ ((h − d) / (h − s/2))^k`;
+            // without a nearest point (a wall model without it, or beyond the grid's band) the
+            // volume map's own `ρ0 β Λ`.
+            let profile = if distance.is_finite() {
+                ((h - distance.min(h)) / reference).powi(WALL_PROFILE_POWER)
             } else {
-                // No nearest point (a wall model without it, or beyond the grid's band): the
-                // volume map's own density and gradient.
-                density[i] += rho0 * volume;
-                self.wall_gradient[i] = fields.gradient * beta;
-            }
+                1.0
+            };
+            density[i] += rho0 * volume * profile;
         }
     }
 }
@@ -694,9 +698,9 @@ impl FluidParameters {
             rest_density: self.rest_density,
             particle_mass: self.particle_mass,
             viscosity: self.viscosity,
-            // No hydrostatic extrapolation into the wall: with the consistent projection the
-            // walls' pressure is the solves' (module doc); the pass keeps the friction.
-            gravity: Vec3::zeros(),
+            // The wall pressure's hydrostatic part (module doc): the solves' is the mirrored
+            // `κ_i`, this pass adds `−M g` and the friction.
+            gravity: self.gravity,
             density: &particles.density,
             pressure,
             velocity: &particles.velocity,
