@@ -127,6 +127,34 @@ impl Kernels {
         }
     }
 
+    /// The cubic spline `W` and its gradient's factor `f` (`∇W = f r⃗`, zero gradient at
+    /// `r = 0`) at `r² ≤ h²` in one evaluation, the same values as [`cubic_spline`] and
+    /// [`cubic_spline_gradient`]: one square root, and both pieces evaluated and one chosen
+    /// (the piece of a pair is random, so a branch on it mispredicts about half the time).
+    ///
+    /// [`cubic_spline`]: Self::cubic_spline
+    /// [`cubic_spline_gradient`]: Self::cubic_spline_gradient
+    #[inline(always)]
+    pub fn cubic_spline_and_gradient_factor(&self, r_sq: f64) -> (f64, f64) {
+        let r = r_sq.sqrt();
+        let h = self.support_radius;
+        let q = r / h;
+        let d = 1.0 - q;
+        let sigma = self.cubic_spline;
+        let (inner_w, outer_w) = (
+            sigma * (6.0 * q * q * (q - 1.0) + 1.0),
+            2.0 * sigma * d * d * d,
+        );
+        let inner_f = 6.0 * sigma * (3.0 * q - 2.0) / (h * h);
+        // Infinite at r = 0, where the inner piece is chosen.
+        let outer_f = -6.0 * sigma * d * d / (h * r);
+        let inner = q <= 0.5;
+        (
+            if inner { inner_w } else { outer_w },
+            if inner { inner_f } else { outer_f },
+        )
+    }
+
     /// The cubic spline's gradient with respect to `x_i`, for `r⃗ = x_i − x_j` and
     /// `r² = |r⃗|² ≤ h²`; zero at `r = 0`.
     #[inline(always)]
@@ -308,6 +336,20 @@ mod tests {
                 k.poly6_gradient(&-x, x.norm_squared()),
                 -k.poly6_gradient(&x, x.norm_squared())
             );
+        }
+    }
+
+    /// The fused evaluation gives exactly the separate functions' values (the frames' bytes do
+    /// not depend on which a pass calls), on both pieces, at the join and at `r = 0`.
+    #[test]
+    fn the_fused_cubic_spline_matches_the_separate_functions() {
+        let k = Kernels::new(0.04);
+        for q in [0.0, 0.1, 0.25, 0.5, 0.5000001, 0.7, 0.99, 1.0] {
+            let x = Vec3::new(0.6, -0.48, 0.64) * (q * 0.04);
+            let r_sq = x.norm_squared();
+            let (w, factor) = k.cubic_spline_and_gradient_factor(r_sq);
+            assert_eq!(w, k.cubic_spline(r_sq.sqrt()), "q {q}");
+            assert_eq!(x * factor, k.cubic_spline_gradient(&x, r_sq), "q {q}");
         }
     }
 }

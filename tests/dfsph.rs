@@ -9,8 +9,8 @@
 //! `ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) with its density error
 //! below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at most 1 %). The
 //! column now passes its density, height and load checks, and its layers next to the walls
-//! are within 1 %; it fails on the interior's layers (up to 3.6 % of ρ g H over); the dam
-//! break on its mean (0.14 %) and peak (21 %). `cargo test --release --test dfsph -- --ignored` runs them
+//! are within 1 %; it fails on the interior's layers (up to 2.5 % of ρ g H over); the dam
+//! break on its mean (0.18 %) and peak (24 %). `cargo test --release --test dfsph -- --ignored` runs them
 //! and prints every figure.
 
 mod common;
@@ -59,7 +59,7 @@ fn summary(run: &common::Run) -> String {
 /// pressure against `ρ g (H − z)` (interior and the particles within h of a side wall; the
 /// bottom layer rests on the floor), and the floor's load against the column's weight.
 #[test]
-#[ignore = "issue 11: the DFSPH column's interior layers are up to 3.6 % of ρ g H over ρ g (H − z)"]
+#[ignore = "issue 11: the DFSPH column's interior layers are up to 2.5 % of ρ g H over ρ g (H − z)"]
 fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     let sb = Sandbox::new();
     dfsph_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
@@ -161,7 +161,7 @@ fn dam_break_stays_in_the_tank_deterministically() {
 
 /// The issue's bounds on the dam break's density error: mean at most 0.1 %, peak at most 1 %.
 #[test]
-#[ignore = "issue 11: the DFSPH dam break's compression is 0.14 % mean, 21 % peak"]
+#[ignore = "issue 11: the DFSPH dam break's compression is 0.18 % mean, 24 % peak"]
 fn dam_break_density_error_is_within_the_issue_bounds() {
     dam_break(true);
 }

@@ -27,7 +27,7 @@ use floodsph::mesh::{load_obj, ObjOptions};
 use floodsph::particles::Particles;
 use floodsph::scene::Scene;
 use floodsph::simulation::{blow_up, land_on, setup};
-use floodsph::solver::{Solver, StepStats};
+use floodsph::solver::StepStats;
 use std::path::Path;
 use std::time::Instant;
 
@@ -117,15 +117,11 @@ fn step(
     end: f64,
     mut observe: impl FnMut(f64, &Particles, &StepStats),
 ) -> Result<RunInfo, String> {
-    let params = setup::fluid_parameters(scene);
-    let speed_of_sound = params.equation_of_state.speed_of_sound();
-    let mut solver = Solver::new(
-        params,
-        scene.neighbour_search,
-        scene.domain.min(),
-        scene.domain.max(),
-    )
-    .map_err(|e| format!("solver: {}", chain(&e)))?;
+    let speed_of_sound = setup::fluid_parameters(scene)
+        .equation_of_state
+        .speed_of_sound();
+    // The scene's solver (WCSPH or DFSPH), as `simulate` builds it.
+    let mut solver = setup::solver(scene).map_err(|e| format!("solver: {}", chain(&e)))?;
     let n = particles.len();
     let started = Instant::now();
     let first = solver

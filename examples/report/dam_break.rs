@@ -21,7 +21,10 @@ use crate::flume::{self, Flume, G};
 use crate::page::{keyed_rows, sig, Context, Figure, Section, Series, Style};
 
 mod ritter;
+mod solvers;
 mod volume_map;
+
+use volume_map::SolverChoice;
 
 /// Column width a, m (2a high): dam_break_2d.toml.
 const A: f64 = 0.1;
@@ -183,8 +186,14 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     let volume_resolutions: Vec<f64> = ctx.pick(vec![8.0], vec![10.0, 20.0, 30.0]);
     let volume_runs: Vec<volume_map::FrontRun> = volume_resolutions
         .iter()
-        .map(|&r| volume_map::run_resolution(ctx, r))
+        .map(|&r| volume_map::run_resolution(ctx, r, SolverChoice::Wcsph))
         .collect::<Result<_, _>>()?;
+    // DFSPH at the same spacings (issue 11), for the solvers' error against wall time.
+    // A DFSPH run that breaks down is a result of the comparison, not the case's failure.
+    let dfsph_runs: Vec<volume_map::DfsphRun> = volume_resolutions
+        .iter()
+        .map(|&r| (r, volume_map::run_resolution(ctx, r, SolverChoice::Dfsph)))
+        .collect();
 
     // CSVs: the fronts, the references, the errors.
     let rows = keyed_rows(runs.iter().map(|r| (r.a_over_s, &r.front[..])));
@@ -462,6 +471,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     ));
     section.figure(speed_fig);
     let _ = self_csv;
+    solvers::compare(ctx, (&volume_runs, &dfsph_runs), &references, &mut section)?;
 
     // Headline: the finest run against both Martin & Moyce series, pooled.
     if let Some(rms) = martin_moyce_rms(&finest.front, &references) {

@@ -96,6 +96,13 @@ impl Tank {
         Scene::parse(&self.scene_text(method), &dir.join("tank.toml")).map_err(|e| chain(&e))
     }
 
+    /// The scene with the volume-map walls and `[solver] kind = "dfsph"` (its other keys at
+    /// their defaults), as if it were the file `dir/tank.toml`.
+    pub fn dfsph_scene(&self, dir: &Path) -> Result<Scene, String> {
+        let text = self.scene_text("volume-map") + "\n[solver]\nkind = \"dfsph\"\n";
+        Scene::parse(&text, &dir.join("tank.toml")).map_err(|e| chain(&e))
+    }
+
     /// The grid file [`Tank::prepare`] writes into `dir`.
     pub fn grid(dir: &Path) -> PathBuf {
         dir.join("tank.grid")

@@ -27,6 +27,7 @@ use crate::page::{power_law_exponent, sig, Context, Figure, Section, Series, Sty
 use crate::scene_runs;
 use floodsph::particles::Particles;
 
+mod dfsph;
 mod long_rest;
 mod volume_map;
 
@@ -157,7 +158,8 @@ struct Resolution {
     across: usize,
     /// h / s.
     h_over_s: f64,
-    /// Which comparison: 0 the convergence study, 1 a wider kernel, 2 a later window.
+    /// Which comparison: 0 the convergence study, 1 a wider kernel, 2 a later window, 3 the
+    /// volume-map walls, 4 the volume-map walls with DFSPH.
     set: f64,
     /// Start of the averaging window, s.
     settle: f64,
@@ -197,11 +199,12 @@ fn hydrostatic_run(
     let spacing = WIDTH / across as f64;
     let to = format!("particle_spacing = {spacing}");
     let physics = format!(
-        "[physics]\nsupport_radius = {}\n\n[model]",
-        h_over_s * spacing
+        "[physics]\nsupport_radius = {}\n\n{}[model]",
+        h_over_s * spacing,
+        dfsph::solver_table(set)
     );
     let mut edits = vec![("particle_spacing = 0.02", to), ("[model]", physics)];
-    if set == volume_map::SET {
+    if set == volume_map::SET || set == dfsph::SET {
         edits.push(("method = \"distance\"", "method = \"volume-map\"".into()));
     }
     let scene = scene_runs::scene(
@@ -218,7 +221,7 @@ fn hydrostatic_run(
             next += every;
         }
     };
-    let info = if set == volume_map::SET {
+    let info = if set == volume_map::SET || set == dfsph::SET {
         volume_map::run(ctx, &scene, settle + window, observe)?
     } else {
         box_tank::run(&scene, settle + window, observe)?
@@ -274,7 +277,7 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
     // (particles across, h / s, window start, set): the scene's h = 2 s at each spacing; one run
     // at h = 3 s (the same h as the coarsest run in full mode) for the kernel's share of the
     // error; the coarsest again, compared later, for the settling's share; the convergence
-    // study again with the volume-map walls.
+    // study again with the volume-map walls, and with them DFSPH.
     let runs: Vec<(usize, f64, f64, f64)> = ctx.pick(
         vec![
             (8, 2.0, settle, 0.0),
@@ -283,6 +286,8 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
             (8, 2.0, late, 2.0),
             (8, 2.0, settle, volume_map::SET),
             (10, 2.0, settle, volume_map::SET),
+            (8, 2.0, settle, dfsph::SET),
+            (10, 2.0, settle, dfsph::SET),
         ],
         vec![
             (10, 2.0, settle, 0.0),
@@ -293,11 +298,23 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
             (10, 2.0, settle, volume_map::SET),
             (15, 2.0, settle, volume_map::SET),
             (20, 2.0, settle, volume_map::SET),
+            (10, 2.0, settle, dfsph::SET),
+            (15, 2.0, settle, dfsph::SET),
+            (20, 2.0, settle, dfsph::SET),
         ],
     );
     let mut results = Vec::new();
+    // A DFSPH run that breaks down is a result of the solvers' comparison, not the case's failure.
+    let mut dfsph_failures = Vec::new();
     for (index, &(across, h_over_s, start, set)) in runs.iter().enumerate() {
-        let r = hydrostatic_run(ctx, (index, across, h_over_s, start, set), window, &table)?;
+        let r = match hydrostatic_run(ctx, (index, across, h_over_s, start, set), window, &table) {
+            Err(e) if set == dfsph::SET => {
+                eprintln!("hydrostatic {across} DFSPH: {e}");
+                dfsph_failures.push(format!("At {across} across DFSPH broke down: {e}"));
+                continue;
+            }
+            r => r?,
+        };
         eprintln!(
             "hydrostatic {across} h/s {h_over_s}: {} particles, {} steps, {:.1} s wall, surface {:.4} m, \
              dp/dz {:.0} Pa/m, zero at {:.4} m, rms {:.0} Pa, max {:.0} Pa",
@@ -305,15 +322,14 @@ pub fn run(ctx: &Context) -> Result<Section, String> {
         );
         results.push(r);
     }
-    report(ctx, &table, &results, settle, window)
+    report(ctx, &table, (&results, &dfsph_failures), (settle, window))
 }
 
 fn report(
     ctx: &Context,
     table: &[(f64, f64)],
-    results: &[Resolution],
-    settle: f64,
-    window: f64,
+    (results, dfsph_failures): (&[Resolution], &[String]),
+    (settle, window): (f64, f64),
 ) -> Result<Section, String> {
     let source =
         "Reference: tests/data/reference/hydrostatic_tank_pressure.csv, p = rho g (H - z).";
@@ -389,7 +405,7 @@ fn report(
         &format!(
             "floodsph hydrostatic column against resolution, interior: {WALL_MARGIN} m from the \
              side walls, {FLOOR_MARGIN} m above the floor, {SURFACE_MARGIN} m below the free \
-             surface; time average over t = {settle}-{} s.\nset: 0 the convergence study (h = 2 s), 1 a wider kernel, 2 a later window, 3 the convergence study with the volume-map walls; \
+             surface; time average over t = {settle}-{} s.\nset: 0 the convergence study (h = 2 s), 1 a wider kernel, 2 a later window, 3 the convergence study with the volume-map walls, 4 the same with DFSPH; \
              h_over_s: support radius over spacing; window_start_s: start of the averaging \
              window; spacing_m: particle spacing s; \
              wall_s: solver wall time of the run; wall_per_sim_s: wall s per simulated s; \
@@ -427,6 +443,7 @@ fn report(
     let wide: Vec<&Resolution> = all.iter().filter(|r| r.set == 1.0).collect();
     let later: Vec<&Resolution> = all.iter().filter(|r| r.set == 2.0).collect();
     let volume: Vec<&Resolution> = all.iter().filter(|r| r.set == volume_map::SET).collect();
+    let dfsph_runs: Vec<&Resolution> = all.iter().filter(|r| r.set == dfsph::SET).collect();
     let finest = *results.last().ok_or("no resolution ran")?;
     let spacing_points = |f: &dyn Fn(&Resolution) -> f64| -> Vec<(f64, f64)> {
         results.iter().map(|r| (r.spacing, f(r))).collect()
@@ -634,6 +651,9 @@ fn report(
     if !volume.is_empty() {
         section.text(volume_map::paragraph(&results, &volume));
     }
+    if !dfsph_runs.is_empty() || !dfsph_failures.is_empty() {
+        section.text(dfsph::paragraph(&volume, &dfsph_runs, dfsph_failures));
+    }
     let profile_figure = all.iter().fold(
         Figure::new(
             "hydrostatic_profile.png",
@@ -697,6 +717,18 @@ fn report(
                     Style::Dashed,
                 )
                 .filter("set", volume_map::SET),
+            );
+        }
+        for (column, label) in curves {
+            f = f.series(
+                Series::new(
+                    &conv_csv,
+                    x,
+                    column,
+                    &format!("{label}, volume-map walls, DFSPH"),
+                    Style::LinePoints,
+                )
+                .filter("set", dfsph::SET),
             );
         }
         for w in &wide {

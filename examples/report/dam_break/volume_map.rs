@@ -7,6 +7,9 @@
 //! as `simulate` sets it up, so that the front can be read after every step as the parent case
 //! reads it (the 99th percentile of x plus s/2).
 //!
+//! The same runs with DFSPH ([`SolverChoice::Dfsph`], issue 11) stand beside them in the
+//! parent's speed-against-error comparison of the two solvers.
+//!
 //! Not here: the intersection method (no pressure at the walls either, and the `collision_methods`
 //! case compares it with the distance method).
 
@@ -19,6 +22,7 @@ use crate::scene_runs::surge_front;
 use floodsph::geometry::Vec3;
 
 /// One resolution's run with the volume-map walls.
+#[derive(Clone)]
 pub struct FrontRun {
     pub a_over_s: f64,
     /// `(T, Z)` at the first step on or past each sample time ΔT = [`DT_SAMPLE`] (the loop lands
@@ -26,10 +30,27 @@ pub struct FrontRun {
     pub front: Vec<(f64, f64)>,
     /// Wall seconds of the steps (the grid's build and the front's reading excluded).
     pub wall: f64,
+    pub steps: u64,
+    /// The largest `(ρ − ρ0) / ρ0` over every step.
+    pub max_compression: f64,
 }
 
-/// Runs the flume at `a / s = a_over_s` with the volume-map walls.
-pub fn run_resolution(ctx: &Context, a_over_s: f64) -> Result<FrontRun, String> {
+/// A resolution's DFSPH run, or why it broke down (a result of the solvers' comparison).
+pub type DfsphRun = (f64, Result<FrontRun, String>);
+
+/// The solver of a run: the scene's default (WCSPH) or DFSPH.
+#[derive(Copy, Clone, PartialEq, Eq)]
+pub enum SolverChoice {
+    Wcsph,
+    Dfsph,
+}
+
+/// Runs the flume at `a / s = a_over_s` with the volume-map walls and `solver`.
+pub fn run_resolution(
+    ctx: &Context,
+    a_over_s: f64,
+    solver: SolverChoice,
+) -> Result<FrontRun, String> {
     let s = A / a_over_s;
     let scale = (2.0 * G / A).sqrt();
     let width = SLAB_PARTICLES * s;
@@ -44,7 +65,14 @@ pub fn run_resolution(ctx: &Context, a_over_s: f64) -> Result<FrontRun, String> 
     let scratch = ctx.scratch()?;
     let dir = scratch.path();
     let grid_seconds = tank.prepare(dir, "closed box tank of the report's quasi-2-D dam break")?;
-    let scene = tank.scene(dir, "volume-map")?;
+    let scene = match solver {
+        SolverChoice::Wcsph => tank.scene(dir, "volume-map")?,
+        SolverChoice::Dfsph => tank.dfsph_scene(dir)?,
+    };
+    let name = match solver {
+        SolverChoice::Wcsph => "volume-map",
+        SolverChoice::Dfsph => "volume-map DFSPH",
+    };
     let mut front = Vec::new();
     let mut x = Vec::new();
     let mut next = 0.0;
@@ -66,14 +94,16 @@ pub fn run_resolution(ctx: &Context, a_over_s: f64) -> Result<FrontRun, String> 
             front.push((t, surge_front(&mut x, s) / A));
         },
     )
-    .map_err(|e| format!("volume-map a/s = {a_over_s}: {e}"))?;
+    .map_err(|e| format!("{name} a/s = {a_over_s}: {e}"))?;
     eprintln!(
-        "dam_break: volume-map a/s = {a_over_s}: {} particles, {} steps, {:.1} s (grid {:.1} s)",
+        "dam_break: {name} a/s = {a_over_s}: {} particles, {} steps, {:.1} s (grid {:.1} s)",
         info.particles, info.steps, info.wall, grid_seconds
     );
     Ok(FrontRun {
         a_over_s,
         front,
         wall: info.wall,
+        steps: info.steps,
+        max_compression: info.max_compression,
     })
 }

@@ -21,10 +21,13 @@ use floodsph::solver::StepStats;
 /// The `set` of these runs in the parent's tables and CSV.
 pub const SET: f64 = 3.0;
 
-/// The wall model of a run, as `collision.method` spells it.
+/// The wall model of a run, as `collision.method` spells it, and the solver when it is not
+/// the default.
 pub fn walls(r: &Resolution) -> &'static str {
     if r.set == SET {
         "volume-map"
+    } else if r.set == super::dfsph::SET {
+        "volume-map, DFSPH"
     } else {
         "distance"
     }

@@ -61,16 +61,22 @@
 //! - density rate `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + ρ0 v_i·B_i` (walls at rest): `J v`. The
 //!   walls' term is the mirrored pressure's work conjugate (twice the wall's own, as the WCSPH
 //!   walls' continuity density), not the gradient of `ρ_b`: at a lattice layer
-//!   `ρ0 |B_i| = 1.02 ρ0 / s_p` against `|∇ρ_b| = 0.83 ρ0 / s_p`, so the solves predict the
-//!   density a particle gains nearing a wall within 25 % (the correction's residual is the
-//!   density itself, every step);
+//!   `ρ0 |B_i| = 1.02 ρ0 / s_p` against `|∇ρ_b| = 0.83 ρ0 / s_p`. The density correction (below)
+//!   moves particles onto the density itself, so its operator has the walls' density gradient
+//!   `B^ρ_i = ∇ρ_b / ρ0 = β P G_i + (k β Λ_i P / (h − d)) G_i / |G_i|` in place of `B_i`
+//!   (`P` the profile, `G_i / |G_i|` into the wall): its own `J^ρ`, symmetric the same way.
+//!   Measured, with `B_i` in the correction: a thin flume (8 particles across, `s_p = 3.3 mm`,
+//!   a 0.2 m column; the report's Martin & Moyce case at a/s = 30) compressed its frames by
+//!   0.51 % on average, peaking at 75 % at the tank's edges; with `B^ρ_i` 0.41 % and 49 %; the
+//!   column's layers (4 s, the last 2.5) 4.5 % (interior) and 1.3 % (walls) against 3.4 % and
+//!   1.0 %, peak compression 1.1 % against 0.34 %;
 //! - pressure acceleration, with `κ_i = p_i / ρ_i²`:
 //!   `a_i = −s (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i ρ0 B_i) = −s (Jᵀ κ)_i`, the transpose of `J`
 //!   (the consistent projection, SPlisHSPlasH's form). The scale on both terms keeps the
 //!   solves' operator `s J Jᵀ` symmetric, which the conjugate gradients need;
 //! - the factor `d_i = s (|S_i + ρ0 B_i|² + Σ_j |m ∇W_ij|²)`, `S_i = Σ_j m ∇W_ij`: the
 //!   diagonal of `s J Jᵀ`, the preconditioner (0 where `d_i` is not positive: a particle
-//!   without neighbours).
+//!   without neighbours); the correction's with `B^ρ_i`.
 //!
 //! The solves, each a preconditioned conjugate-gradient iteration on `c s J Jᵀ` (`c = dt²`
 //! for a density residual, `dt` for a rate) restricted to its unknowns, the others held at
@@ -88,7 +94,9 @@
 //!   0.13-0.15 m/s rms; in position it settles (0.008 m/s). Why 2 iterations: to the tolerance
 //!   the correction took 8-12 per step; with 1 the column's density peaked at 8.4 %, with 2 at
 //!   0.34-1.0 %, with the converged correction at 0.59 % (the 32 805-particle dam break's first
-//!   0.2 s, before the pair gradients below: 18.1, 16.8 and 40.7 s);
+//!   0.2 s, before the pair gradients below: 18.1, 16.8 and 40.7 s). Iterating further only
+//!   where the correction's mean error stays above 10 or 1 times the tolerance lowered the thin
+//!   flume's mean (0.41 → 0.32, 0.24 %) and raised its peak (49 → 83, 149 %);
 //! - divergence-free: residual `Dρ_i/Dt`, unknowns the particles whose neighbourhood is
 //!   [`MIN_FILL`] full and those compressing, warm-started with half the last step's, until
 //!   `⟨max(Dρ_i/Dt, 0)⟩ dt / ρ0` is at most `divergence_tolerance`.
@@ -124,16 +132,20 @@
 //! Loads: the walls' pressure forces of the two solves, `m s K_i ρ0 B_i` per sample (`K_i`
 //! the solve's total `κ_i`), plus the walls' non-pressure pass: `−m M_i g` and the friction.
 //!
-//! Status (issue 11, fourth increment), measured: the 0.4 m hydrostatic column (10 particles
+//! Status (issue 11, fifth increment), measured: the 0.4 m hydrostatic column (10 particles
 //! across, `artificial_viscosity = 0.05`, the last second of 2 s) settles at 0.008 m/s rms,
-//! top 0.401 m, mean compression 0.024 %, peak 0.44 %, the floor's load the weight to 0.01 %;
-//! its layer pressures next to the walls are within 0.95 % of `ρ g H` of `ρ g (H − z)`, inside
-//! up to 3.6 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
-//! ignored). The small dam break of tests/data: mean compression 0.14 %, peak 21 %. Cost, as
+//! top 0.401 m, mean compression 0.020 %, peak 0.38 %, the floor's load the weight to 0.01 %;
+//! its layer pressures next to the walls are within 0.92 % of `ρ g H` of `ρ g (H − z)`, inside
+//! up to 2.5 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
+//! ignored). The small dam break of tests/data: mean compression 0.18 %, peak 24 %. Cost, as
 //! the summary line counts it (the constant-density iterations including the correction's):
-//! 3.6 + 1.0 per step on the column; 4.2 + 1.0 on a 32 805-particle dam break
+//! 3.7 + 1.0 per step on the column; 4.2 + 1.0 on a 32 805-particle dam break
 //! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`; frames' mean compression
-//! 0.074 %, peak 9.7 %), whose 1 s takes 66 s on 2 cores.
+//! 0.075 %, peak 18 %), whose 1 s takes 62 s on 2 cores. `make report` sets it beside WCSPH
+//! on the hydrostatic column and the Martin & Moyce flume (error against wall time). Not
+//! solved: the same column at 15 and 20 particles across compresses (mean 0.45 % at 0.1 s,
+//! 23 % at 0.4 s) and blows up, with or without α, with the correction run further; with
+//! `max_time_step = 0.0025` the 15 runs, the 20 peaks at 600 % compression.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
@@ -223,8 +235,10 @@ pub(crate) struct Dfsph {
     wall_gradient_scale: f64,
     /// `c` of [`super::lattice_cubic_spline_scale`].
     kernel_scale: f64,
-    /// `1 / d_i`, m⁸/kg².
+    /// `1 / d_i` of the pressure solves, and of the correction (its walls' term `B^ρ`),
+    /// m⁸/kg².
     factor: Vec<f64>,
+    correction_factor: Vec<f64>,
     /// The constant-density solve's `κ_i = p_i / ρ_i²` of the last step (the warm start),
     /// m⁵/(kg s²).
     kappa: Vec<f64>,
@@ -247,8 +261,11 @@ pub(crate) struct Dfsph {
     correction: Vec<Vec3>,
     /// `∇W_ij` of every pair of the lists, per list chunk, in f32 (the module doc).
     pair_gradients: Vec<PairGradients>,
-    /// The wall pseudo-particle's `B_i` (module doc), 1/m, 0 away from the walls.
+    /// The walls' `B_i = 2 γ G_i` of the pressure solves (module doc), 1/m, 0 away from the
+    /// walls.
     wall_gradient: Vec<Vec3>,
+    /// `B^ρ_i = ∇ρ_b / ρ0` of the correction (module doc), 1/m.
+    density_wall_gradient: Vec<Vec3>,
     /// `Λ_i`, 0 away from the walls.
     wall_volume: Vec<f64>,
     /// Zeros: the pressure of the non-pressure pass.
@@ -264,6 +281,7 @@ pub(crate) struct Dfsph {
 type PairGradients = Vec<[f32; 3]>;
 
 /// What the passes read of the fluid (fixed during a solve).
+#[derive(Clone, Copy)]
 struct Fluid<'a> {
     kernels: &'a Kernels,
     mass: f64,
@@ -272,13 +290,27 @@ struct Fluid<'a> {
     lists: &'a NeighbourLists,
     positions: &'a [Vec3],
     density: &'a [f64],
+    /// The walls' term of the solve's operator: `B_i` of the pressure solves, or `B^ρ_i` of
+    /// the correction ([`Fluid::for_solve`]).
     wall_gradient: &'a [Vec3],
+    /// `B^ρ_i`, the gradient of the walls' density over ρ0 (the correction's).
+    density_wall_gradient: &'a [Vec3],
     wall_volume: &'a [f64],
     /// `∇W_ij` of every pair, per list chunk ([`Dfsph::fluid_density_and_gradients`]).
     gradients: &'a [PairGradients],
 }
 
 impl Fluid<'_> {
+    /// The view of `solve`: the correction's operator has the walls' density gradient `B^ρ`
+    /// (module doc).
+    fn for_solve(&self, solve: Solve) -> Self {
+        let mut fluid = *self;
+        if solve == Solve::Correction {
+            fluid.wall_gradient = self.density_wall_gradient;
+        }
+        fluid
+    }
+
     /// The kernel gradients of particle `i`'s neighbours, in the order of its list.
     #[inline]
     fn gradients(&self, i: usize) -> &[[f32; 3]] {
@@ -291,7 +323,8 @@ impl<'a> Fluid<'a> {
     fn new(
         (kernels, params, lists): (&'a Kernels, &FluidParameters, &'a NeighbourLists),
         (positions, density): (&'a [Vec3], &'a [f64]),
-        (wall_gradient, wall_volume, gradients): (&'a [Vec3], &'a [f64], &'a [PairGradients]),
+        (wall_gradient, density_wall_gradient): (&'a [Vec3], &'a [Vec3]),
+        (wall_volume, gradients): (&'a [f64], &'a [PairGradients]),
     ) -> Self {
         Fluid {
             kernels,
@@ -302,6 +335,7 @@ impl<'a> Fluid<'a> {
             positions,
             density,
             wall_gradient,
+            density_wall_gradient,
             wall_volume,
             gradients,
         }
@@ -318,6 +352,7 @@ impl Dfsph {
         f: impl FnOnce(&mut Dfsph, &Fluid) -> R,
     ) -> R {
         let wall_gradient = std::mem::take(&mut self.wall_gradient);
+        let density_wall_gradient = std::mem::take(&mut self.density_wall_gradient);
         let wall_volume = std::mem::take(&mut self.wall_volume);
         let gradients = std::mem::take(&mut self.pair_gradients);
         let result = f(
@@ -325,10 +360,12 @@ impl Dfsph {
             &Fluid::new(
                 shared,
                 particles,
-                (&wall_gradient, &wall_volume, &gradients),
+                (&wall_gradient, &density_wall_gradient),
+                (&wall_volume, &gradients),
             ),
         );
         self.wall_gradient = wall_gradient;
+        self.density_wall_gradient = density_wall_gradient;
         self.wall_volume = wall_volume;
         self.pair_gradients = gradients;
         result
@@ -358,6 +395,7 @@ impl Dfsph {
             wall_gradient_scale,
             kernel_scale,
             factor: Vec::new(),
+            correction_factor: Vec::new(),
             kappa: Vec::new(),
             kappa_divergence: Vec::new(),
             kappa_correction: Vec::new(),
@@ -370,6 +408,7 @@ impl Dfsph {
             correction: Vec::new(),
             pair_gradients: Vec::new(),
             wall_gradient: Vec::new(),
+            density_wall_gradient: Vec::new(),
             wall_volume: Vec::new(),
             zero_pressure: Vec::new(),
             chunk_sums: Vec::new(),
@@ -453,6 +492,8 @@ impl Dfsph {
         self.zero_pressure.resize(n, 0.0);
         self.wall_gradient.clear();
         self.wall_gradient.resize(n, Vec3::zeros());
+        self.density_wall_gradient.clear();
+        self.density_wall_gradient.resize(n, Vec3::zeros());
         self.wall_volume.clear();
         self.wall_volume.resize(n, 0.0);
         let beta = self.wall_volume_scale;
@@ -469,15 +510,24 @@ impl Dfsph {
             } else {
                 f64::INFINITY
             };
-            // The pseudo-particle's density (module doc), `ρ0 β Λ ((h − d) / (h − s/2))^k`;
+            // The pseudo-particle's density (module doc), `ρ0 β Λ P`, `P = ((h − d) / (h − s/2))^k`,
+            // and its gradient over ρ0, `B^ρ = β P G + k β Λ P / (h − d) (−n)`, `n = −G / |G|`;
             // without a nearest point (a wall model without it, or beyond the grid's band) the
-            // volume map's own `ρ0 β Λ`.
-            let profile = if distance.is_finite() {
-                ((h - distance.min(h)) / reference).powi(WALL_PROFILE_POWER)
+            // volume map's own `ρ0 β Λ` and `β G`.
+            let g = fields.gradient.norm();
+            if distance.is_finite() && g > 0.0 {
+                let d = distance.min(h);
+                let ratio = (h - d) / reference;
+                let slope = ratio.powi(WALL_PROFILE_POWER - 1);
+                let profile = slope * ratio;
+                density[i] += rho0 * volume * profile;
+                self.density_wall_gradient[i] = fields.gradient
+                    * (beta * profile
+                        + f64::from(WALL_PROFILE_POWER) * volume * slope / (reference * g));
             } else {
-                1.0
-            };
-            density[i] += rho0 * volume * profile;
+                density[i] += rho0 * volume;
+                self.density_wall_gradient[i] = fields.gradient * beta;
+            }
         }
     }
 }

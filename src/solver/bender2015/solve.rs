@@ -44,9 +44,10 @@ impl Dfsph {
                     let mut sum = own;
                     for &j in lists.neighbours(i) {
                         let x_ij = x_i - positions[j as usize];
-                        let r_sq = x_ij.norm_squared();
-                        sum += kernels.cubic_spline(r_sq.sqrt());
-                        let g = kernels.cubic_spline_gradient(&x_ij, r_sq) * scale;
+                        let (w, factor) =
+                            kernels.cubic_spline_and_gradient_factor(x_ij.norm_squared());
+                        sum += w;
+                        let g = x_ij * factor * scale;
                         chunk.push([g.x as f32, g.y as f32, g.z as f32]);
                     }
                     *rho = sum * scaled_mass;
@@ -54,12 +55,14 @@ impl Dfsph {
             });
     }
 
-    /// `1 / d_i` of every particle (module doc).
+    /// `1 / d_i` of every particle (module doc), with the pressure solves' walls' term and with
+    /// the correction's.
     pub(super) fn factors(&mut self, fluid: &Fluid) {
         let (m, s, rho0) = (fluid.mass, fluid.gradient_scale, fluid.rest_density);
         // Below this `d_i` a particle has (nearly) no neighbours: an interior particle's is
         // about 30 (m |∇W|)² with m |∇W| of order ρ0 / h.
         let floor = 1e-6 * (rho0 / fluid.kernels.support_radius).powi(2);
+        let inverse = |d: f64| if d > floor { 1.0 / d } else { 0.0 };
         let row = |i: usize| {
             let mut sum = Vec3::zeros();
             let mut squares = 0.0;
@@ -68,19 +71,20 @@ impl Dfsph {
                 sum += g;
                 squares += g.norm_squared();
             }
-            let wall = fluid.wall_gradient[i];
-            let d = s * ((sum + wall * rho0).norm_squared() + squares);
-            if d > floor {
-                1.0 / d
-            } else {
-                0.0
-            }
+            let d = |wall: Vec3| s * ((sum + wall * rho0).norm_squared() + squares);
+            (
+                inverse(d(fluid.wall_gradient[i])),
+                inverse(d(fluid.density_wall_gradient[i])),
+            )
         };
-        self.factor.resize(fluid.positions.len(), 0.0);
+        let n = fluid.positions.len();
+        self.factor.resize(n, 0.0);
+        self.correction_factor.resize(n, 0.0);
         self.factor
             .par_iter_mut()
+            .zip(self.correction_factor.par_iter_mut())
             .enumerate()
-            .for_each(|(i, f)| *f = row(i));
+            .for_each(|(i, (f, c))| (*f, *c) = row(i));
     }
 
     /// Runs one solve (module doc) on `velocities`; adds the walls' pressure forces on the
@@ -94,6 +98,7 @@ impl Dfsph {
         velocities: &mut [Vec3],
         (walls, loads): (&WallSamples, &mut [Vec3]),
     ) -> (u32, f64, bool) {
+        let fluid = &fluid.for_solve(solve);
         let (tolerance, min_iterations, max_iterations) = match solve {
             Solve::Density => (
                 self.settings.density_tolerance,
@@ -135,14 +140,16 @@ impl Dfsph {
             .par_iter_mut()
             .zip(self.active.par_iter())
             .for_each(|(k, &a)| *k = if a { *k * warm } else { 0.0 });
-        apply_pressure(fluid, &total, dt, velocities);
+        if warm != 0.0 {
+            apply_pressure(fluid, &total, dt, velocities);
+        }
         // The constant-density solve's residual is the rate's alone: the density error itself
-        // is the correction's (module doc).
+        // is the correction's (module doc), whose velocity starts at zero.
         let rate_only = solve == Solve::Density;
-        let which = if rate_only {
-            Residual::Rate
-        } else {
-            Residual::Total(solve)
+        let which = match solve {
+            Solve::Density => Residual::Rate,
+            Solve::Correction => Residual::Density,
+            Solve::Divergence => Residual::Divergence,
         };
         self.residuals(which, fluid, velocities, dt);
         // A particle predicted to be compressed is an unknown whatever its last pressure.
@@ -194,7 +201,11 @@ impl Dfsph {
             Solve::Density | Solve::Correction => (dt * dt, dt),
             Solve::Divergence => (dt, 1.0),
         };
-        precondition(&mut self.increment, &self.residual, &self.factor, per_kappa);
+        let factor = match solve {
+            Solve::Correction => &self.correction_factor,
+            Solve::Density | Solve::Divergence => &self.factor,
+        };
+        precondition(&mut self.increment, &self.residual, factor, per_kappa);
         self.direction.clone_from(&self.increment);
         let mut rz = dot(&mut self.chunk_sums, &self.residual, &self.increment);
         let mut error = self.error(solve, fluid.rest_density, dt);
@@ -209,8 +220,11 @@ impl Dfsph {
                 // The correction stops at its budget by design; the others have failed.
                 return (iterations, error, solve == Solve::Correction);
             }
-            self.change.par_iter_mut().for_each(|v| *v = Vec3::zeros());
-            apply_pressure(fluid, &self.direction, dt, &mut self.change);
+            let direction = &self.direction;
+            self.change
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, c)| *c = pressure_change(fluid, direction, dt, i));
             let change = &self.change;
             self.product
                 .par_iter_mut()
@@ -241,7 +255,11 @@ impl Dfsph {
                 .par_iter_mut()
                 .zip(self.product.par_iter())
                 .for_each(|(r, q)| *r -= alpha * q);
-            precondition(&mut self.increment, &self.residual, &self.factor, per_kappa);
+            let factor = match solve {
+                Solve::Correction => &self.correction_factor,
+                Solve::Density | Solve::Divergence => &self.factor,
+            };
+            precondition(&mut self.increment, &self.residual, factor, per_kappa);
             let rz_next = dot(&mut self.chunk_sums, &self.residual, &self.increment);
             let beta = rz_next / rz;
             rz = rz_next;
@@ -257,15 +275,10 @@ impl Dfsph {
     /// The residuals into `self.residual` (module doc), two-sided.
     fn residuals(&mut self, which: Residual, fluid: &Fluid, velocities: &[Vec3], dt: f64) {
         let rho0 = fluid.rest_density;
-        let row = |i: usize| {
-            let rate = density_rate(fluid, velocities, i);
-            match which {
-                Residual::Total(Solve::Density | Solve::Correction) => {
-                    fluid.density[i] + dt * rate - rho0
-                }
-                Residual::Total(Solve::Divergence) => rate,
-                Residual::Rate => dt * rate,
-            }
+        let row = |i: usize| match which {
+            Residual::Density => fluid.density[i] - rho0,
+            Residual::Divergence => density_rate(fluid, velocities, i),
+            Residual::Rate => dt * density_rate(fluid, velocities, i),
         };
         self.residual
             .par_iter_mut()
@@ -294,10 +307,11 @@ impl Dfsph {
 /// Which residual [`Dfsph::residuals`] computes.
 #[derive(Copy, Clone)]
 enum Residual {
-    /// The solve's own: the predicted density error, or the density's rate.
-    Total(Solve),
-    /// `dt Dρ/Dt` alone: the constant-density solve's, the density error being the
-    /// correction's.
+    /// `ρ − ρ0`: the correction's, from a zero velocity (no pass over the pairs).
+    Density,
+    /// `Dρ/Dt`: the divergence-free solve's.
+    Divergence,
+    /// `dt Dρ/Dt`: the constant-density solve's, the density error being the correction's.
     Rate,
 }
 
@@ -355,16 +369,21 @@ fn density_rate(fluid: &Fluid, velocities: &[Vec3], i: usize) -> f64 {
 
 /// `v_i += dt a_i` with the pressure accelerations of `kappa` (module doc).
 fn apply_pressure(fluid: &Fluid, kappa: &[f64], dt: f64, velocities: &mut [Vec3]) {
-    velocities.par_iter_mut().enumerate().for_each(|(i, v)| {
-        let k_i = kappa[i];
-        let mut sum = Vec3::zeros();
-        for (&j, g) in fluid.lists.neighbours(i).iter().zip(fluid.gradients(i)) {
-            let k = k_i + kappa[j as usize];
-            if k != 0.0 {
-                sum += widen(g) * k;
-            }
-        }
-        let wall = fluid.wall_gradient[i] * (k_i * fluid.rest_density);
-        *v -= (sum * fluid.mass + wall) * (fluid.gradient_scale * dt);
-    });
+    velocities
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, v)| *v += pressure_change(fluid, kappa, dt, i));
+}
+
+/// `dt a_i` of particle `i` under the pressures of `kappa`, m/s (module doc).
+#[inline]
+fn pressure_change(fluid: &Fluid, kappa: &[f64], dt: f64, i: usize) -> Vec3 {
+    let k_i = kappa[i];
+    let mut sum = Vec3::zeros();
+    // No test for a zero `κ_i + κ_j`: with a partial set of unknowns the branch mispredicts.
+    for (&j, g) in fluid.lists.neighbours(i).iter().zip(fluid.gradients(i)) {
+        sum += widen(g) * (k_i + kappa[j as usize]);
+    }
+    let wall = fluid.wall_gradient[i] * (k_i * fluid.rest_density);
+    -(sum * fluid.mass + wall) * (fluid.gradient_scale * dt)
 }
