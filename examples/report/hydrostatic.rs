@@ -702,34 +702,17 @@ fn report(
             ("max_over_rho_g_H", "layer max / ρgH"),
             ("gradient_error", "|dp/dz / (−ρg) − 1|"),
         ];
-        for (column, label) in curves {
-            f = f.series(
-                Series::new(&conv_csv, x, column, label, Style::LinePoints).filter("set", 0.0),
-            );
-        }
-        for (column, label) in curves {
-            f = f.series(
-                Series::new(
-                    &conv_csv,
-                    x,
-                    column,
-                    &format!("{label}, volume-map walls"),
-                    Style::Dashed,
-                )
-                .filter("set", volume_map::SET),
-            );
-        }
-        for (column, label) in curves {
-            f = f.series(
-                Series::new(
-                    &conv_csv,
-                    x,
-                    column,
-                    &format!("{label}, volume-map walls, DFSPH"),
-                    Style::LinePoints,
-                )
-                .filter("set", dfsph::SET),
-            );
+        // The distance walls, the volume-map walls, and those with DFSPH.
+        let sets = [
+            (0.0, "", Style::LinePoints),
+            (volume_map::SET, ", volume-map walls", Style::Dashed),
+            (dfsph::SET, ", volume-map walls, DFSPH", Style::LinePoints),
+        ];
+        for (set, suffix, style) in sets {
+            for (column, label) in curves {
+                let label = format!("{label}{suffix}");
+                f = f.series(Series::new(&conv_csv, x, column, &label, style).filter("set", set));
+            }
         }
         for w in &wide {
             for (column, label) in curves {
