@@ -1,5 +1,6 @@
 //! The DFSPH solver (`[solver] kind = "dfsph"`, src/solver/bender2015/) through the real
-//! binaries, with the volume-map walls. In `make test`: a small dam break kept in its tank,
+//! binaries, with the volume-map walls. In `make test`: a column 15 particles deep settling
+//! at the gravity wave's step (it blew up before); a small dam break kept in its tank,
 //! byte-identical at 1 and 2 threads, with the summary line's solver figures; the scene's
 //! refusals of keys DFSPH does not use; the error of a solve that does not converge.
 //! (`--resume` to the same bytes: tests/simulate_cli.rs.)
@@ -9,7 +10,7 @@
 //! `ρ g (H − z)` (tests/data/reference/hydrostatic_tank_pressure.csv) with its density error
 //! below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at most 1 %). The
 //! column now passes its density, height and load checks, and its layers next to the walls
-//! are within 1 %; it fails on the interior's layers (up to 2.5 % of ρ g H over); the dam
+//! are within 1 %; it fails on the interior's layers (up to 2.8 % of ρ g H over); the dam
 //! break on its mean (0.18 %) and peak (24 %). `cargo test --release --test dfsph -- --ignored` runs them
 //! and prints every figure.
 
@@ -59,7 +60,7 @@ fn summary(run: &common::Run) -> String {
 /// pressure against `ρ g (H − z)` (interior and the particles within h of a side wall; the
 /// bottom layer rests on the floor), and the floor's load against the column's weight.
 #[test]
-#[ignore = "issue 11: the DFSPH column's interior layers are up to 2.5 % of ρ g H over ρ g (H − z)"]
+#[ignore = "issue 11: the DFSPH column's interior layers are up to 2.8 % of ρ g H over ρ g (H − z)"]
 fn hydrostatic_column_is_incompressible_and_carries_rho_g_depth() {
     let sb = Sandbox::new();
     dfsph_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
@@ -149,6 +150,65 @@ fn rms_speed(frames: &[&FrameData]) -> f64 {
         }
     }
     (sum / count.max(1) as f64).sqrt()
+}
+
+/// The same column at 15 particles across (6 750 particles, s = 1/75 m, h = 2 s), 0.6 s from
+/// rest with α = 0.05. Stepping at `max_time_step` (5 ms) it sank onto its floor a little
+/// every step and blew up at t = 0.24 s; with the step
+/// at rest bounded by the gravity wave's speed, `cfl s / √(g H)` = 2.7 ms (the module doc of
+/// src/solver/bender2015, "Time step"), it settles. Checked: the step the solver takes at rest
+/// against that formula, and every frame's mean compression within the issue's 0.1 % (measured
+/// over 2 s: 0.010 % on average, each frame's at most 0.079 %).
+#[test]
+fn a_column_fifteen_particles_deep_settles_at_the_gravity_wave_step() {
+    let sb = Sandbox::new();
+    let s = 0.2 / 15.0;
+    dfsph_scene(&sb, "hydrostatic.toml", "column_tank.obj", |t| {
+        t.replace("duration = 1.5", "duration = 0.6")
+            .replace("fps = 10", "fps = 20")
+            .replace(
+                "particle_spacing = 0.02",
+                &format!("particle_spacing = {s}"),
+            )
+            .replace(
+                "[model]",
+                &format!(
+                    "[physics]\nartificial_viscosity = 0.05\nsupport_radius = {}\n\n[model]",
+                    2.0 * s
+                ),
+            )
+    });
+    let scene = Scene::load(sb.path("hydrostatic.toml")).unwrap();
+    assert_eq!(scene.particle_spacing, s);
+    // The wave speed over the 0.4 m column, and the step at rest: `cfl s / √(g H)` to
+    // round-off (nothing moves and no force acts before the first step).
+    let wave = (G * 0.4f64).sqrt();
+    assert!((setup::gravity_wave_speed(&scene) - wave).abs() < 1e-12 * wave);
+    let solver = setup::solver(&scene).unwrap();
+    let dt = solver.next_dt(&scene.time_stepping);
+    let expected = 0.4 * s / wave;
+    assert!(
+        (dt - expected).abs() < 1e-12 * expected,
+        "{dt} s, {expected} s"
+    );
+    tank_grid_with_volume_map(&sb, "column_tank.obj", 2.0 * s, "tank.grid");
+    let run = sb.run(
+        SIMULATE,
+        &["hydrostatic.toml", "-o", "out", "--grid", "tank.grid"],
+        None,
+    );
+    run.ok();
+    eprintln!("{}", summary(&run));
+    let all = read_frames(&sb.path("out"));
+    assert_eq!(all.len(), 13);
+    for frame in &all {
+        let (mean, _) = compression(frame);
+        assert!(
+            mean <= 1e-3,
+            "t = {} s: mean compression {mean}",
+            frame.time
+        );
+    }
 }
 
 /// The small dam break of `small_dam.toml` with DFSPH and the volume-map walls: every particle

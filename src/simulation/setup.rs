@@ -66,9 +66,45 @@ pub fn solver(scene: &Scene) -> Result<Solver, SimulationError> {
     match scene.solver {
         SolverKind::Wcsph => Ok(solver),
         SolverKind::Dfsph(settings) => solver
-            .with_dfsph(settings, scene.particle_spacing)
+            .with_dfsph(settings, scene.particle_spacing, gravity_wave_speed(scene))
             .map_err(SimulationError::Solver),
     }
+}
+
+/// The fluid block's lowest and highest corner along `up` (a unit vector), m.
+fn extent_along(block: &scene::Aabb, up: Vec3) -> (f64, f64) {
+    (0..8)
+        .map(|c| {
+            let corner = Vec3::from(std::array::from_fn(|k| {
+                if c >> k & 1 == 1 {
+                    block.max[k]
+                } else {
+                    block.min[k]
+                }
+            }));
+            up.dot(&corner)
+        })
+        .fold((f64::MAX, f64::MIN), |(lo, hi), h| (lo.min(h), hi.max(h)))
+}
+
+/// `√(|g| D)`, m/s: the speed of a gravity wave over the deepest fluid block (depth `D` along
+/// `−g`), DFSPH's floor on the CFL step's speed (`bender2015`'s module doc); 0 without gravity.
+pub fn gravity_wave_speed(scene: &Scene) -> f64 {
+    let g = scene.gravity();
+    let magnitude = g.norm();
+    if magnitude == 0.0 {
+        return 0.0;
+    }
+    let up = -g / magnitude;
+    let depth = scene
+        .fluid
+        .iter()
+        .map(|b| {
+            let (lo, hi) = extent_along(b, up);
+            hi - lo
+        })
+        .fold(0.0, f64::max);
+    (magnitude * depth).sqrt()
 }
 
 /// The initial densities: the rest density (summation recomputes it anyway), or with the
@@ -87,21 +123,8 @@ pub fn initial_densities(scene: &Scene, positions: &[Vec3]) -> Vec<f64> {
     let tops: Vec<f64> = scene
         .fluid
         .iter()
-        .map(|b| {
-            // The highest corner of the block along `up`.
-            (0..8)
-                .map(|c| {
-                    let corner = Vec3::from(std::array::from_fn(|k| {
-                        if c >> k & 1 == 1 {
-                            b.max[k]
-                        } else {
-                            b.min[k]
-                        }
-                    }));
-                    up.dot(&corner)
-                })
-                .fold(f64::MIN, f64::max)
-        })
+        // The highest corner of each block along `up`.
+        .map(|b| extent_along(b, up).1)
         .collect();
     positions
         .par_iter()

@@ -192,14 +192,16 @@ impl Solver {
     }
 
     /// The same solver advancing the fluid by DFSPH (`bender2015/`) with `settings`, on
-    /// particles laid at `particle_spacing` (m, the CFL step's length). The pressure-gradient
-    /// scale of the parameters applies to its pressure sums
-    /// ([`lattice_cubic_gradient_scale`] makes them exact on the lattice); the kernel
-    /// correction is not supported.
+    /// particles laid at `particle_spacing` (m, the CFL step's length), the CFL step's speed at
+    /// least `wave_speed` (m/s: the gravity wave's over the deepest fluid, 0 for none; the
+    /// module doc of `bender2015`). The pressure-gradient scale of the parameters applies to
+    /// its pressure sums ([`lattice_cubic_gradient_scale`] makes them exact on the lattice);
+    /// the kernel correction is not supported.
     pub fn with_dfsph(
         mut self,
         settings: DfsphSettings,
         particle_spacing: f64,
+        wave_speed: f64,
     ) -> Result<Self, SolverError> {
         if self.params.kernel_correction {
             return Err(SolverError::Parameter {
@@ -215,7 +217,7 @@ impl Solver {
         self.walls.with_surface = true;
         self.dfsph = Some(Box::new(bender2015::Dfsph::new(
             settings,
-            particle_spacing,
+            (particle_spacing, wave_speed),
             (beta, gamma, scale),
         )?));
         Ok(self)

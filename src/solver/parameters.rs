@@ -488,7 +488,8 @@ pub struct DfsphSettings {
     /// stops the run with an error naming this key.
     pub max_iterations: u32,
     /// λ of the step `dt = λ s / v_max` (s the particle spacing, m; v_max the fastest
-    /// particle's speed plus what its non-pressure acceleration adds over `max_time_step`).
+    /// particle's speed plus what its non-pressure acceleration adds over `max_time_step`, at
+    /// least the gravity wave's speed `√(|g| D)` over the deepest fluid block, `D` its depth).
     pub cfl: f64,
     /// The step's floor, s.
     pub min_time_step: f64,

@@ -124,28 +124,46 @@
 //! step (the correction is not a pressure: it moves particles).
 //!
 //! Time step: `dt = cfl · s_p / v_max` clamped to `[min_time_step, max_time_step]`, `s_p` the
-//! particle spacing and `v_max = max |v| + max |a_np| · max_time_step` (what the non-pressure
-//! forces can add within a step: a column at rest still has gravity). The frames' interval is
+//! particle spacing and `v_max = max(max |v| + max |a_np| · max_time_step, √(|g| D))` (what
+//! the non-pressure forces can add within a step: a column at rest still has gravity; `D` the
+//! deepest fluid block's depth along `g`, so `√(|g| D)` is the speed of a gravity wave over
+//! it, [`crate::simulation::setup::gravity_wave_speed`]). Why the wave speed: a column at rest
+//! otherwise steps at `max_time_step`, and the 0.4 m column (`α = 0.05`, 2 s) blew up at 15
+//! and 20 particles across (t = 0.24 s and 0.14 s): the constant-density solve, converged on
+//! its mean, let the column sink onto its floor a little every step, the correction (a few
+//! iterations, in position only) cannot lift a compression that smooth, and the bottom
+//! layers packed into a heap at 20-30 % over ρ0 that the upper column fell onto at 0.2-0.3 m/s
+//! (the floor's pressure fell to a tenth of `ρ g H`); no tolerance, iteration budget or
+//! warm start of the solves changed that. With the floor (`cfl · s_p / √(g D)`: 4.0, 2.7 and
+//! 2.0 ms at 10, 15 and 20 across) all three settle (rms speed 0.008, 0.008, 0.005 m/s): mean
+//! compression 0.019, 0.009, 0.008 %, peak 0.40, 2.4, 21 %, layer pressures within 2.8 / 0.8,
+//! 5.0 / 1.5, 5.3 / 5.3 % of `ρ g H` (interior / walls; the 20's top at 0.408 m), at 520,
+//! 760 and 1 001 steps in 2 s
+//! (300 at 10 across without it). A flow faster than the wave (a dam break's front, at
+//! `√(2 g D)`) steps as before. Rejected: the density error, or its neighbourhood-smoothed
+//! part, in the constant-density solve's residual (SPlisHSPlasH's form, kept in the velocity):
+//! it stabilised 15 across but made 10 across 2-6 % off and bounced the 20 across column
+//! (1.1 m/s upward in one step). The frames' interval is
 //! divided into equal steps ([`crate::simulation::land_on`]): a step half its neighbours'
 //! length doubled the floor's load in one step and left a third in the next.
 //!
 //! Loads: the walls' pressure forces of the two solves, `m s K_i ρ0 B_i` per sample (`K_i`
 //! the solve's total `κ_i`), plus the walls' non-pressure pass: `−m M_i g` and the friction.
 //!
-//! Status (issue 11, fifth increment), measured: the 0.4 m hydrostatic column (10 particles
+//! Status (issue 11, sixth increment), measured: the 0.4 m hydrostatic column (10 particles
 //! across, `artificial_viscosity = 0.05`, the last second of 2 s) settles at 0.008 m/s rms,
-//! top 0.401 m, mean compression 0.020 %, peak 0.38 %, the floor's load the weight to 0.01 %;
-//! its layer pressures next to the walls are within 0.92 % of `ρ g H` of `ρ g (H − z)`, inside
-//! up to 2.5 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
+//! top 0.401 m, mean compression 0.019 %, peak 0.40 %, the floor's load the weight to 0.01 %;
+//! its layer pressures next to the walls are within 0.78 % of `ρ g H` of `ρ g (H − z)`, inside
+//! up to 2.8 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
 //! ignored). The small dam break of tests/data: mean compression 0.18 %, peak 24 %. Cost, as
 //! the summary line counts it (the constant-density iterations including the correction's):
-//! 3.7 + 1.0 per step on the column; 4.2 + 1.0 on a 32 805-particle dam break
+//! 3.5 + 1.0 per step on the column (520 steps in 2 s); 4.2 + 1.0 on a 32 805-particle dam break
 //! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`; frames' mean compression
 //! 0.075 %, peak 18 %), whose 1 s takes 62 s on 2 cores. `make report` sets it beside WCSPH
-//! on the hydrostatic column and the Martin & Moyce flume (error against wall time). Not
-//! solved: the same column at 15 and 20 particles across compresses (mean 0.45 % at 0.1 s,
-//! 23 % at 0.4 s) and blows up, with or without α, with the correction run further; with
-//! `max_time_step = 0.0025` the 15 runs, the 20 peaks at 600 % compression.
+//! on the hydrostatic column and the Martin & Moyce flume (error against wall time). The
+//! same column at 15 and 20 across runs since the wave-speed floor of the step (above), but
+//! its layers are up to 5 % of `ρ g H` off and single particles at 20 across are compressed by
+//! 21 %.
 //!
 //! What it does not do: the implicit viscosity of Weiler et al. 2018 (the explicit Laplacian
 //! is used), the kernel gradient correction (refused by the scene), the continuity density,
@@ -229,6 +247,8 @@ pub(crate) struct Dfsph {
     settings: DfsphSettings,
     /// The particle spacing `s_p`, m, of the CFL step.
     spacing: f64,
+    /// The CFL step's floor on the speed, m/s: the gravity wave's `√(|g| D)` (module doc).
+    wave_speed: f64,
     /// β of [`super::lattice_wall_volume_scale`] on the walls' volume (the pseudo-particle's).
     wall_volume_scale: f64,
     /// γ of [`super::lattice_wall_gradient_scale`] on the volume map's gradient.
@@ -373,7 +393,7 @@ impl Dfsph {
 
     pub fn new(
         settings: DfsphSettings,
-        spacing: f64,
+        (spacing, wave_speed): (f64, f64),
         (wall_volume_scale, wall_gradient_scale, kernel_scale): (f64, f64, f64),
     ) -> Result<Self, SolverError> {
         settings
@@ -388,9 +408,16 @@ impl Dfsph {
                 expected: format!("a positive number of m, got {spacing}"),
             });
         }
+        if !(wave_speed >= 0.0 && wave_speed.is_finite()) {
+            return Err(SolverError::Parameter {
+                field: "gravity".into(),
+                expected: format!("a finite gravity-wave speed, got {wave_speed} m/s"),
+            });
+        }
         Ok(Dfsph {
             settings,
             spacing,
+            wave_speed,
             wall_volume_scale,
             wall_gradient_scale,
             kernel_scale,
@@ -425,7 +452,7 @@ impl Dfsph {
     /// acceleration (m/s²): see the module doc.
     pub fn time_step(&self, max_speed: f64, max_acceleration: f64) -> f64 {
         let s = &self.settings;
-        let v_max = max_speed + max_acceleration * s.max_time_step;
+        let v_max = (max_speed + max_acceleration * s.max_time_step).max(self.wave_speed);
         let dt = if v_max > 0.0 {
             s.cfl * self.spacing / v_max
         } else {
