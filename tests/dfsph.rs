@@ -11,7 +11,7 @@
 //! below 0.1 %, and the dam break's density error (mean at most 0.1 %, peak at most 1 %). The
 //! column now passes its density, height and load checks, and its layers next to the walls
 //! are within 1 %; it fails on the interior's layers (up to 2.8 % of ρ g H over); the dam
-//! break on its mean (0.17 %) and peak (23 %). `cargo test --release --test dfsph -- --ignored` runs them
+//! break on its mean (0.18 %) and peak (24 %). `cargo test --release --test dfsph -- --ignored` runs them
 //! and prints every figure.
 
 mod common;
@@ -153,7 +153,7 @@ fn rms_speed(frames: &[&FrameData]) -> f64 {
 }
 
 /// The same column at 15 particles across (6 750 particles, s = 1/75 m, h = 2 s), 0.6 s from
-/// rest with α = 0.05. Stepping at 5 ms (`max_time_step`'s default then) it sank onto its floor a little
+/// rest with α = 0.05. Stepping at `max_time_step` (5 ms) it sank onto its floor a little
 /// every step and blew up at t = 0.24 s; with the step
 /// at rest bounded by the gravity wave's speed, `cfl s / √(g H)` = 2.7 ms (the module doc of
 /// src/solver/bender2015, "Time step"), it settles. Checked: the step the solver takes at rest
@@ -221,7 +221,7 @@ fn dam_break_stays_in_the_tank_deterministically() {
 
 /// The issue's bounds on the dam break's density error: mean at most 0.1 %, peak at most 1 %.
 #[test]
-#[ignore = "issue 11: the DFSPH dam break's compression is 0.17 % mean, 23 % peak"]
+#[ignore = "issue 11: the DFSPH dam break's compression is 0.18 % mean, 24 % peak"]
 fn dam_break_density_error_is_within_the_issue_bounds() {
     dam_break(true);
 }

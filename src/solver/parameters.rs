@@ -438,17 +438,15 @@ pub const DEFAULT_MAX_ITERATIONS: u32 = 100;
 /// (SPlisHSPlasH's rule `dt = λ 0.4 (2 r) / v_max` with its DamBreakModel's λ = 1, `2 r` the
 /// spacing).
 pub const DEFAULT_DFSPH_CFL: f64 = 0.4;
-/// Default [`DfsphSettings::max_time_step`], s: ten times SPlisHSPlasH's `cflMaxTimeStepSize`
-/// (5 ms). The CFL step on the flow and on the gravity wave (`bender2015`'s module doc, "Time
-/// step") bounds the step at any scale; the ceiling binds where neither does (no gravity, at
-/// rest) and in scenes coarser than a lab's, where `cfl s / √(g D)` exceeds it (`s` above
-/// 2.5 cm for a 0.4 m column). Measured on the city flood (s = 0.6 m, 77 200 particles, 15 s
-/// of flow, 2 cores): at 5 ms its first 3 s took 600 steps and 60 s, at this ceiling 164
-/// steps (17 ms on average over the 15 s, the CFL's own) and 19 s, the fronts within 0.3 m of
-/// each other at 3 s; its 15 s take 92 s (888 steps) against WCSPH's 151 s (3 517 steps), the
-/// fronts within 0.1-2.2 m of WCSPH's, the frames' mean compression 0.025-0.039 % against
-/// 0.12-0.19 %.
-pub const DEFAULT_MAX_TIME_STEP: f64 = 0.05;
+/// Default [`DfsphSettings::max_time_step`], s: SPlisHSPlasH's `cflMaxTimeStepSize`. It is
+/// also the horizon of the CFL's `max |a_np| · max_time_step` term, so a larger ceiling
+/// shortens the steps of every flow: measured, 50 ms took the issue's 32 768 block 524 steps
+/// for its first second against 490. Scenes coarser than a lab's, where the CFL step on the
+/// flow and the gravity wave exceeds 5 ms, may raise it: the city flood (s = 0.6 m, 77 200
+/// particles, 2 cores) with `max_time_step = 0.05` runs 15 s of flow in 92 s and 888 steps
+/// (its first 3 s in 164 steps and 19 s, against 600 steps and 60 s at 5 ms, the fronts within
+/// 0.3 m), against WCSPH's 151 s and 3 517 steps.
+pub const DEFAULT_MAX_TIME_STEP: f64 = 0.005;
 /// Default [`DfsphSettings::min_time_step`], s: SPlisHSPlasH's `cflMinTimeStepSize`.
 pub const DEFAULT_MIN_TIME_STEP: f64 = 1e-4;
 /// The fewest iterations of the constant-density solve (SPlisHSPlasH's `minIterations`): the

@@ -128,7 +128,7 @@
 //! the non-pressure forces can add within a step: a column at rest still has gravity; `D` the
 //! deepest fluid block's depth along `g`, so `√(|g| D)` is the speed of a gravity wave over
 //! it, [`crate::simulation::setup::gravity_wave_speed`]). Why the wave speed: a column at rest
-//! otherwise steps at `max_time_step` (then 5 ms), and the 0.4 m column (`α = 0.05`, 2 s) blew up at 15
+//! otherwise steps at `max_time_step` (5 ms), and the 0.4 m column (`α = 0.05`, 2 s) blew up at 15
 //! and 20 particles across (t = 0.24 s and 0.14 s): the constant-density solve, converged on
 //! its mean, let the column sink onto its floor a little every step, the correction (a few
 //! iterations, in position only) cannot lift a compression that smooth, and the bottom
@@ -155,7 +155,7 @@
 //! top 0.401 m, mean compression 0.019 %, peak 0.40 %, the floor's load the weight to 0.01 %;
 //! its layer pressures next to the walls are within 0.78 % of `ρ g H` of `ρ g (H − z)`, inside
 //! up to 2.8 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
-//! ignored). The small dam break of tests/data: mean compression 0.17 %, peak 23 %. Cost, as
+//! ignored). The small dam break of tests/data: mean compression 0.18 %, peak 24 %. Cost, as
 //! the summary line counts it (the constant-density iterations including the correction's):
 //! 3.5 + 1.0 per step on the column (520 steps in 2 s); 4.2 + 1.0 on a 32 805-particle dam break
 //! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`; frames' mean compression
