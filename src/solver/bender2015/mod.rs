@@ -124,28 +124,30 @@
 //! step (the correction is not a pressure: it moves particles).
 //!
 //! Time step: `dt = cfl · s_p / v_max` clamped to `[min_time_step, max_time_step]`, `s_p` the
-//! particle spacing and `v_max = max(max |v| + max |a_np| · max_time_step, √(|g| D))` (what
-//! the non-pressure forces can add within a step: a column at rest still has gravity; `D` the
-//! deepest fluid block's depth along `g`, so `√(|g| D)` is the speed of a gravity wave over
-//! it, [`crate::simulation::setup::gravity_wave_speed`]). Why the wave speed: a column at rest
-//! otherwise steps at `max_time_step` (5 ms), and the 0.4 m column (`α = 0.05`, 2 s) blew up at 15
-//! and 20 particles across (t = 0.24 s and 0.14 s): the constant-density solve, converged on
-//! its mean, let the column sink onto its floor a little every step, the correction (a few
-//! iterations, in position only) cannot lift a compression that smooth, and the bottom
-//! layers packed into a heap at 20-30 % over ρ0 that the upper column fell onto at 0.2-0.3 m/s
-//! (the floor's pressure fell to a tenth of `ρ g H`); no tolerance, iteration budget or
-//! warm start of the solves changed that. With the floor (`cfl · s_p / √(g D)`: 4.0, 2.7 and
-//! 2.0 ms at 10, 15 and 20 across) all three settle (rms speed 0.008, 0.008, 0.005 m/s): mean
-//! compression 0.019, 0.009, 0.008 %, peak 0.40, 2.4, 21 %, layer pressures within 2.8 / 0.8,
-//! 5.0 / 1.5, 5.3 / 5.3 % of `ρ g H` (interior / walls; the 20's top at 0.408 m), at 520,
-//! 760 and 1 001 steps in 2 s
-//! (300 at 10 across without it). A flow faster than the wave (a dam break's front, at
-//! `√(2 g D)`) steps as before. Rejected: the density error, or its neighbourhood-smoothed
-//! part, in the constant-density solve's residual (SPlisHSPlasH's form, kept in the velocity):
-//! it stabilised 15 across but made 10 across 2-6 % off and bounced the 20 across column
-//! (1.1 m/s upward in one step). The frames' interval is
-//! divided into equal steps ([`crate::simulation::land_on`]): a step half its neighbours'
-//! length doubled the floor's load in one step and left a third in the next.
+//! particle spacing and `v_max = max(max |v| + max |a_np| · max_time_step, √(|g| D))`: what
+//! the non-pressure forces can add within a step (a column at rest still has gravity), and at
+//! least the speed of a gravity wave over `D`, the deepest fluid block's depth along `g`
+//! ([`crate::simulation::setup::gravity_wave_speed`]). A flow faster than the wave (a dam
+//! break's front, at `√(2 g D)`) steps as before.
+//!
+//! Why the wave speed: without it a column at rest steps at `max_time_step` (5 ms), and the
+//! 0.4 m column (`α = 0.05`) blew up at 15 and 20 particles across within 0.5 s. The
+//! constant-density solve, converged on its mean, let the column sink onto its floor a little
+//! every step; the correction (a few iterations, in position only) cannot lift a compression
+//! that smooth; the bottom layers packed into a heap at 20-30 % over ρ0 that the upper column
+//! fell onto at 0.2-0.3 m/s, the floor's pressure down to a tenth of `ρ g H`. No tolerance,
+//! iteration budget or warm start of the solves changed that. With the floor
+//! (`cfl · s_p / √(g D)`: 4.0, 2.7 and 2.0 ms at 10, 15 and 20 across; 520, 760 and 1 001 steps
+//! in 2 s, against 300 at 10 across without it) all three settle (0.008, 0.008, 0.005 m/s
+//! rms): mean compression 0.019, 0.009, 0.008 %, peak 0.40, 2.4, 21 %, layer pressures within
+//! 2.8 / 0.8, 5.0 / 1.5, 5.3 / 5.3 % of `ρ g H` (interior / walls; the 20's top at 0.408 m).
+//! Rejected: the density error, or its neighbourhood-smoothed part, in the constant-density
+//! solve's residual (SPlisHSPlasH's form, kept in the velocity): it stabilised 15 across but
+//! put 10 across 2-6 % off and bounced the 20 across column (1.1 m/s upward in one step).
+//!
+//! The frames' interval is divided into equal steps ([`crate::simulation::land_on`]): a step
+//! half its neighbours' length doubled the floor's load in one step and left a third in the
+//! next.
 //!
 //! Loads: the walls' pressure forces of the two solves, `m s K_i ρ0 B_i` per sample (`K_i`
 //! the solve's total `κ_i`), plus the walls' non-pressure pass: `−m M_i g` and the friction.
