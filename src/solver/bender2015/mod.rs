@@ -159,9 +159,9 @@
 //! up to 2.8 % over (the issue asks 1 % everywhere: the acceptance test in tests/dfsph.rs stays
 //! ignored). The small dam break of tests/data: mean compression 0.18 %, peak 24 %. Cost, as
 //! the summary line counts it (the constant-density iterations including the correction's):
-//! 3.5 + 1.0 per step on the column (520 steps in 2 s); 4.2 + 1.0 on a 32 805-particle dam break
+//! 3.5 + 1.0 per step on the column (520 steps in 2 s); 4.0 + 1.0 on a 32 805-particle dam break
 //! (scenes/box/dam_break_walls.toml at `particle_spacing = 0.011`; frames' mean compression
-//! 0.075 %, peak 18 %), whose 1 s takes 62 s on 2 cores. `make report` sets it beside WCSPH
+//! 0.055 %, peak 14 %), whose 1 s takes 1 032 steps and 38 s on 2 cores. `make report` sets it beside WCSPH
 //! on the hydrostatic column and the Martin & Moyce flume (error against wall time). The
 //! same column at 15 and 20 across runs since the wave-speed floor of the step (above), but
 //! its layers are up to 5 % of `ρ g H` off and single particles at 20 across are compressed by
