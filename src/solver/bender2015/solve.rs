@@ -201,10 +201,7 @@ impl Dfsph {
             Solve::Density | Solve::Correction => (dt * dt, dt),
             Solve::Divergence => (dt, 1.0),
         };
-        let factor = match solve {
-            Solve::Correction => &self.correction_factor,
-            Solve::Density | Solve::Divergence => &self.factor,
-        };
+        let factor = solve.factor(&self.factor, &self.correction_factor);
         precondition(&mut self.increment, &self.residual, factor, per_kappa);
         self.direction.clone_from(&self.increment);
         let mut rz = dot(&mut self.chunk_sums, &self.residual, &self.increment);
@@ -255,10 +252,7 @@ impl Dfsph {
                 .par_iter_mut()
                 .zip(self.product.par_iter())
                 .for_each(|(r, q)| *r -= alpha * q);
-            let factor = match solve {
-                Solve::Correction => &self.correction_factor,
-                Solve::Density | Solve::Divergence => &self.factor,
-            };
+            let factor = solve.factor(&self.factor, &self.correction_factor);
             precondition(&mut self.increment, &self.residual, factor, per_kappa);
             let rz_next = dot(&mut self.chunk_sums, &self.residual, &self.increment);
             let beta = rz_next / rz;
@@ -300,6 +294,17 @@ impl Dfsph {
         match solve {
             Solve::Density | Solve::Correction => mean,
             Solve::Divergence => mean * dt,
+        }
+    }
+}
+
+impl Solve {
+    /// The solve's `1 / d_i`: the correction's own (its walls' term `B^ρ`), or the pressure
+    /// solves'.
+    fn factor<'a>(self, pressure: &'a [f64], correction: &'a [f64]) -> &'a [f64] {
+        match self {
+            Solve::Correction => correction,
+            Solve::Density | Solve::Divergence => pressure,
         }
     }
 }
